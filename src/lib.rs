@@ -1,0 +1,9 @@
+//! armlab: a testbed for neural-network compensation in Cartesian-space control of robot arms.
+//!
+//! The true plant is a rapier2d multibody arm ([`plant::RapierArm`]); the controller uses the
+//! analytic [`model`] with wrong parameters, plus one of the four NN schemes of Boutalis, Moise and
+//! Mertzios ("Neural network schemes in Cartesian space control of robot manipulators").
+#![warn(missing_docs)]
+
+pub mod model;
+pub mod plant;
