@@ -5,5 +5,13 @@
 //! Mertzios ("Neural network schemes in Cartesian space control of robot manipulators").
 #![warn(missing_docs)]
 
+pub mod control;
+pub mod experiment;
+pub mod metrics;
 pub mod model;
+pub mod nn;
 pub mod plant;
+pub mod report;
+pub mod scenario;
+pub mod sim;
+pub mod trajectory;
