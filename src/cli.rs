@@ -1,0 +1,265 @@
+//! The command line: arguments are parsed, turned into validated scenarios, and only then run.
+//!
+//! Exit codes are mapped in one place, [`exit_code`]: 0 on success, 2 for bad input, 1 for a run
+//! failure.
+
+use crate::control::Scheme;
+use crate::experiment;
+use crate::metrics::Summary;
+use crate::report;
+use crate::scenario::{Scenario, ScenarioError};
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// armlab: neural-network compensation in Cartesian-space control, on a rapier2d arm.
+#[derive(Parser, Debug)]
+#[command(name = "armlab", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Options shared by commands that read one scenario.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ScenarioArgs {
+    /// Scenario file (TOML); the built-in paper scenario if omitted.
+    pub scenario: Option<PathBuf>,
+    /// Override a key, with the same dotted path as in the file: --set controller.scheme=xd
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl ScenarioArgs {
+    /// Load, override and validate the scenario.
+    pub fn load(&self) -> Result<Scenario, ScenarioError> {
+        match &self.scenario {
+            Some(p) => Scenario::load(p, &self.set),
+            None => Scenario::parse(crate::scenario::PAPER_TOML, "<built-in paper.toml>", &self.set),
+        }
+    }
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Make one run and print its summary.
+    Run {
+        /// The scenario.
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Controller: ct, tau, force, u, xd or oracle (default: the scenario's).
+        #[arg(long, value_parser = parse_scheme)]
+        scheme: Option<Scheme>,
+        /// Write the MCAP log here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Log every Nth control instant.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+        log_every: u64,
+        /// Print the summary as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run every controller on the same scenario and print the table.
+    Compare {
+        /// The scenario.
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Write one MCAP log per controller into this directory.
+        #[arg(long)]
+        out_dir: Option<PathBuf>,
+        /// Log every Nth control instant.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+        log_every: u64,
+        /// Print a JSON array with one summary per controller.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Sweep η on a log grid for each NN scheme and report the best.
+    EtaSweep {
+        /// The scenario.
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Smallest η of the grid.
+        #[arg(long, default_value_t = 1e-3)]
+        min: f64,
+        /// Largest η of the grid.
+        #[arg(long, default_value_t = 10.0)]
+        max: f64,
+        /// Grid points per decade.
+        #[arg(long, default_value_t = 3)]
+        per_decade: u32,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print the channels, message counts, duration and stored summary of a log.
+    Inspect {
+        /// The MCAP file.
+        file: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Check scenario files without running them.
+    Validate {
+        /// Files to check.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+}
+
+fn parse_scheme(s: &str) -> Result<Scheme, String> {
+    Scheme::parse(s).ok_or_else(|| {
+        let names: Vec<_> = Scheme::ALL.iter().map(|s| s.name()).collect();
+        format!("expected one of {}", names.join(", "))
+    })
+}
+
+/// An error and how the process should exit for it.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input: exit code 2.
+    Input(String),
+    /// A run failed: exit code 1.
+    Run(anyhow::Error),
+}
+
+impl From<ScenarioError> for CliError {
+    fn from(e: ScenarioError) -> Self {
+        CliError::Input(e.0)
+    }
+}
+
+impl From<anyhow::Error> for CliError {
+    fn from(e: anyhow::Error) -> Self {
+        CliError::Run(e)
+    }
+}
+
+/// The process exit code for a result: the one place where errors map to codes.
+pub fn exit_code(r: &Result<(), CliError>) -> i32 {
+    match r {
+        Ok(()) => 0,
+        Err(CliError::Input(_)) => 2,
+        Err(CliError::Run(_)) => 1,
+    }
+}
+
+/// A Ctrl-C flag, installed once per process.
+fn stop_flag() -> Arc<AtomicBool> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        // If a handler cannot be installed, runs simply cannot be interrupted cleanly.
+        let _ = ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::Relaxed));
+        flag
+    })
+    .clone()
+}
+
+fn print_json<T: serde::Serialize>(v: &T) {
+    println!("{}", serde_json::to_string_pretty(v).expect("summaries serialise"));
+}
+
+/// Run one controller, logging to `out` if given.
+fn run_one(sc: &Scenario, scheme: Scheme, out: Option<&Path>, log_every: u64) -> Result<Summary, CliError> {
+    let stop = stop_flag();
+    let outcome = match out {
+        Some(path) => {
+            let mut sink = crate::log::McapSink::create(path, sc, scheme, log_every as usize)
+                .map_err(|e| CliError::Run(e.context(format!("cannot create {}", path.display()))))?;
+            experiment::run_scenario(sc, scheme, &mut [&mut sink], Some(&stop))?
+        }
+        None => experiment::run_scenario(sc, scheme, &mut [], Some(&stop))?,
+    };
+    if let Some(why) = &outcome.divergence {
+        eprintln!("armlab: {} diverged at {}: {why}", scheme, sc.name);
+    }
+    if outcome.interrupted {
+        return Err(CliError::Run(anyhow::anyhow!("interrupted; the log was finalised")));
+    }
+    Ok(outcome.summary)
+}
+
+/// Carry out a parsed command line.
+pub fn execute(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Run { scenario, scheme, out, log_every, json } => {
+            let sc = scenario.load()?;
+            let scheme = scheme.unwrap_or(sc.controller.scheme);
+            let summary = run_one(&sc, scheme, out.as_deref(), log_every)?;
+            if json {
+                println!("{}", serde_json::to_string(&summary).expect("summaries serialise"));
+            } else {
+                print!("{}", report::summary_table(std::slice::from_ref(&summary)));
+            }
+            if summary.diverged {
+                return Err(CliError::Run(anyhow::anyhow!("the run diverged")));
+            }
+        }
+        Command::Compare { scenario, out_dir, log_every, json } => {
+            let sc = scenario.load()?;
+            let rows = match &out_dir {
+                Some(dir) => {
+                    std::fs::create_dir_all(dir)
+                        .map_err(|e| CliError::Run(anyhow::anyhow!("cannot create {}: {e}", dir.display())))?;
+                    use rayon::prelude::*;
+                    Scheme::ALL
+                        .par_iter()
+                        .map(|&s| {
+                            let path = dir.join(format!("{}_{}.mcap", sc.name, s));
+                            run_one(&sc, s, Some(&path), log_every)
+                        })
+                        .collect::<Result<Vec<_>, _>>()?
+                }
+                None => experiment::compare(&sc),
+            };
+            if json {
+                print_json(&rows);
+            } else {
+                println!("scenario: {}", sc.name);
+                print!("{}", report::summary_table(&rows));
+            }
+        }
+        Command::EtaSweep { scenario, min, max, per_decade, json } => {
+            let sc = scenario.load()?;
+            if !(min > 0.0 && max >= min && per_decade > 0) {
+                return Err(CliError::Input("eta-sweep: expected 0 < --min ≤ --max and --per-decade ≥ 1".into()));
+            }
+            let grid = report::log_grid(min, max, per_decade);
+            let points = experiment::eta_sweep(&sc, &grid);
+            if json {
+                print_json(&points);
+            } else {
+                print!("{}", report::eta_table(&points, &grid));
+            }
+        }
+        Command::Inspect { file, json } => {
+            let info = crate::log::inspect(&file)
+                .map_err(|e| CliError::Input(format!("{}: {e:#}", file.display())))?;
+            if json {
+                print_json(&info);
+            } else {
+                print!("{info}");
+            }
+        }
+        Command::Validate { files } => {
+            let mut bad = Vec::new();
+            for f in &files {
+                match Scenario::load(f, &[]) {
+                    Ok(_) => println!("{}: ok", f.display()),
+                    Err(e) => bad.push(e.0),
+                }
+            }
+            if !bad.is_empty() {
+                return Err(CliError::Input(bad.join("\n")));
+            }
+        }
+    }
+    Ok(())
+}

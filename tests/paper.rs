@@ -1,0 +1,98 @@
+//! The paper's claims, measured on the rapier plant with the built-in paper scenario.
+
+use armlab::control::Scheme;
+use armlab::experiment::{compare, summarize};
+use armlab::metrics::Summary;
+use armlab::scenario::Scenario;
+
+fn by_scheme(rows: &[Summary], s: Scheme) -> &Summary {
+    rows.iter().find(|r| r.scheme == s.name()).expect("every scheme ran")
+}
+
+#[test]
+fn every_nn_scheme_beats_computed_torque_on_paper_scenario() {
+    let rows = compare(&Scenario::paper());
+    let ct = by_scheme(&rows, Scheme::Ct).rms_error_late_m;
+    for s in Scheme::NN {
+        let r = by_scheme(&rows, s);
+        println!("{s}: late RMS {:.4} mm vs ct {:.4} mm", r.rms_error_late_m * 1e3, ct * 1e3);
+        assert!(!r.diverged);
+        // Claim 1: every scheme beats the uncompensated controller. Measured ≥ 700× better; 10×
+        // is the bar that a scheme which merely "runs" would not clear.
+        assert!(r.rms_error_late_m < ct / 10.0, "{s} does not beat ct");
+    }
+}
+
+#[test]
+fn oracle_is_at_least_ten_times_better_than_computed_torque() {
+    let sc = Scenario::paper();
+    let ct = summarize(&sc, Scheme::Ct);
+    let oracle = summarize(&sc, Scheme::Oracle);
+    println!("ct {:.4} mm, oracle {:.4} mm", ct.rms_error_late_m * 1e3, oracle.rms_error_late_m * 1e3);
+    // The oracle's residual is the 10 ms zero-order hold and rapier's integration, not the model.
+    assert!(oracle.rms_error_late_m * 10.0 < ct.rms_error_late_m);
+}
+
+#[test]
+fn phi_x_has_the_smallest_magnitude_of_the_four_outputs() {
+    // The paper compares the raw magnitudes of the NN outputs (§4, after eq. 21): Φ_τ in N·m,
+    // Φ_f in N, Φ_u in m/s², Φ_x in m. Ideally Φ_x = K_P⁻¹ Φ_u, 100× smaller than Φ_u.
+    let rows = compare(&Scenario::paper());
+    let phi = |s| by_scheme(&rows, s).rms_phi;
+    println!("RMS Φ: tau {:.4}, force {:.4}, u {:.4}, xd {:.5}", phi(Scheme::Tau), phi(Scheme::Force), phi(Scheme::U), phi(Scheme::Xd));
+    for s in [Scheme::Tau, Scheme::Force, Scheme::U] {
+        assert!(phi(Scheme::Xd) < phi(s) / 10.0, "Φ_x is not the smallest against {s}");
+    }
+    // And Φ_x ≈ K_P⁻¹ Φ_u within a factor 2 (the networks learn separately).
+    let ratio = phi(Scheme::U) / phi(Scheme::Xd) / 100.0;
+    assert!((0.5..2.0).contains(&ratio), "Φ_u / (K_P Φ_x) = {ratio}");
+}
+
+#[test]
+fn at_a_shared_learning_rate_error_falls_from_scheme_one_to_four() {
+    // Claim 2 ("convergence gets faster from scheme 1 to scheme 4") holds at one shared η,
+    // because each scheme's gradient factor G is larger in scale than the last:
+    // J D̂⁻¹ < D̂*⁻¹ < I < K_P (the effective one, though trained with K'_P).
+    let mut sc = Scenario::paper();
+    let eta = 0.01;
+    for s in Scheme::NN {
+        sc.controller.nn.eta.set(s, eta);
+    }
+    let late: Vec<f64> = Scheme::NN.iter().map(|&s| summarize(&sc, s).rms_error_late_m).collect();
+    println!("late RMS at η = {eta}: {:?} mm", late.iter().map(|x| x * 1e3).collect::<Vec<_>>());
+    for w in late.windows(2) {
+        assert!(w[1] < w[0], "order broken: {late:?}");
+    }
+}
+
+#[test]
+fn schemes_three_and_four_are_almost_identical_at_their_chosen_rates() {
+    let sc = Scenario::paper();
+    let u = summarize(&sc, Scheme::U).rms_error_late_m;
+    let xd = summarize(&sc, Scheme::Xd).rms_error_late_m;
+    println!("late RMS: u {:.5} mm, xd {:.5} mm", u * 1e3, xd * 1e3);
+    // Claim 3: within a factor 1.5 of each other, while ct is > 1000× away.
+    assert!((u / xd - 1.0).abs() < 0.5);
+}
+
+#[test]
+fn rapier_and_rk4_plants_agree_closed_loop_to_well_under_the_mass_error_effect() {
+    use armlab::plant::AnalyticArm;
+    use armlab::sim::run;
+    let sc = Scenario::paper();
+    let traj = sc.trajectory();
+    let late = |rapier: bool| {
+        let mut c = sc.controller(Scheme::Ct);
+        let out = if rapier {
+            run(&mut sc.rapier_plant(), &mut c, traj.as_ref(), &sc.run_config(), &mut [], None)
+        } else {
+            let mut p = AnalyticArm::new(sc.arm_spec()).unwrap();
+            run(&mut p, &mut c, traj.as_ref(), &sc.run_config(), &mut [], None)
+        };
+        out.unwrap().summary.rms_error_late_m
+    };
+    let (r, a) = (late(true), late(false));
+    println!("ct late RMS: rapier {:.5} mm, RK4 {:.5} mm", r * 1e3, a * 1e3);
+    // The 10% mass error causes ~8 mm; the engines' integration gap must be under 1% of it.
+    assert!((r - a).abs() < 0.01 * a);
+}
