@@ -447,19 +447,26 @@ impl Scenario {
     /// Parse, override and validate TOML text; `file` names it in errors.
     pub fn parse(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
         // First pass on the text itself, so errors in the file carry line and column.
-        let first: Result<Scenario, _> = toml::from_str(text);
+        let located = |e: &toml::de::Error, key: Option<String>| {
+            let at = e
+                .span()
+                .map(|s| {
+                    let (l, c) = line_col(text, s.start);
+                    format!(":{l}:{c}")
+                })
+                .unwrap_or_default();
+            let key = key.filter(|k| k != ".").map(|k| format!(" key `{k}`:")).unwrap_or_default();
+            ScenarioError(format!("{file}{at}:{key} {}", e.message().trim()))
+        };
+        let first: Result<Scenario, ScenarioError> = toml::Deserializer::parse(text)
+            .map_err(|e| located(&e, None))
+            .and_then(|de| {
+                serde_path_to_error::deserialize(de)
+                    .map_err(|e| located(e.inner(), Some(e.path().to_string())))
+            });
         let scenario = match (first, overrides.is_empty()) {
             (Ok(s), true) => s,
-            (Err(e), _) => {
-                let at = e
-                    .span()
-                    .map(|s| {
-                        let (l, c) = line_col(text, s.start);
-                        format!(":{l}:{c}")
-                    })
-                    .unwrap_or_default();
-                return Err(ScenarioError(format!("{file}{at}: {}", e.message().trim())));
-            }
+            (Err(e), _) => return Err(e),
             (Ok(_), false) => {
                 let mut table: toml::Table = text
                     .parse()
