@@ -115,6 +115,8 @@ pub struct Sensed<const N: usize> {
     pub q: VecN<N>,
     /// Joint rates, in rad/s.
     pub qd: VecN<N>,
+    /// True when the actuators clipped the torque applied over the last control period.
+    pub saturated: bool,
 }
 
 /// What a controller computes at one control instant.
@@ -161,6 +163,9 @@ pub struct NnConfig {
     pub inputs: NnInputs,
     /// Seed of the hidden layer's random start.
     pub seed: u64,
+    /// Skip training on periods when the actuators saturated (anti-windup): v then measures the
+    /// clipping, not the network's output.
+    pub pause_when_saturated: bool,
 }
 
 /// The PD gains of eq. (6).
@@ -269,12 +274,13 @@ impl<const N: usize> Compensator<N> {
     }
 
     /// Train on v (which measures the previous Φ), then produce Φ for this instant.
-    fn step(&mut self, v: Option<&VecN<N>>, g_now: MatN<N>, des: &Desired<N>) -> VecN<N> {
+    fn step(&mut self, v: Option<&VecN<N>>, g_now: MatN<N>, des: &Desired<N>, saturated: bool) -> VecN<N> {
         let first = self.prev_g.is_none();
         if first {
             self.history = [des.x, des.x];
         }
-        if let (Some(v), Some(g), true) = (v, self.prev_g, self.learning) {
+        let paused = saturated && self.cfg.pause_when_saturated;
+        if let (Some(v), Some(g), true, false) = (v, self.prev_g, self.learning, paused) {
             // I = ½ vᵀv with v = d − GΦ, so ∂I/∂Φ = −Gᵀv (eqs. 22–23); the net still holds the
             // forward pass of the previous instant, whose Φ this v measures.
             let d_i_d_phi = -(g.transpose() * v);
@@ -354,7 +360,7 @@ impl<const N: usize> Controller<N> for CartesianController<N> {
             Some(nn) => {
                 let d_star_inv = inverse(&cart.d_star).unwrap_or_else(MatN::zeros);
                 let g = self.scheme.gradient_factor(&cart, &d_star_inv, &nn.kp_train);
-                nn.step(v.as_ref(), g, des)
+                nn.step(v.as_ref(), g, des, s.saturated)
             }
             None => VecN::zeros(),
         };
@@ -413,6 +419,7 @@ mod tests {
             t_s: 0.0,
             q: VecN::<2>::new(0.3, 1.1),
             qd: VecN::<2>::new(0.4, -0.7),
+            saturated: false,
         };
         let des = Desired {
             x: VecN::<2>::new(1.2, 1.0),

@@ -76,3 +76,31 @@ pub fn best_eta(points: &[EtaPoint]) -> Vec<(Scheme, f64, f64)> {
         })
         .collect()
 }
+
+/// One row of the robustness matrix: an effect and every controller's summary on it.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RobustnessRow {
+    /// The scenario (effect) name.
+    pub effect: String,
+    /// Summaries in [`Scheme::ALL`] order.
+    pub runs: Vec<Summary>,
+}
+
+/// Every controller on every scenario, all runs in parallel; rows in the order given.
+pub fn robustness(scenarios: &[Scenario]) -> Vec<RobustnessRow> {
+    let cases: Vec<(usize, Scheme)> = (0..scenarios.len())
+        .flat_map(|i| Scheme::ALL.iter().map(move |&s| (i, s)))
+        .collect();
+    let results: Vec<Summary> = cases
+        .par_iter()
+        .map(|&(i, s)| summarize(&scenarios[i], s))
+        .collect();
+    scenarios
+        .iter()
+        .zip(results.chunks(Scheme::ALL.len()))
+        .map(|(sc, runs)| RobustnessRow {
+            effect: sc.name.clone(),
+            runs: runs.to_vec(),
+        })
+        .collect()
+}

@@ -7,6 +7,7 @@
 
 pub mod control;
 pub mod experiment;
+pub mod figures;
 pub mod log;
 pub mod metrics;
 pub mod model;

@@ -78,3 +78,32 @@ pub fn eta_table(points: &[crate::experiment::EtaPoint], grid: &[f64]) -> String
     }
     out
 }
+
+/// The robustness matrix: one row per effect, one column per controller; each cell is the late
+/// RMS error in mm and its ratio to computed torque alone; "DIVERGED" marks a diverged run.
+pub fn robustness_table(rows: &[crate::experiment::RobustnessRow]) -> String {
+    use crate::control::Scheme;
+    let mut out = String::new();
+    let _ = write!(out, "| effect |");
+    for s in Scheme::ALL {
+        let _ = write!(out, " {s} |");
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(out, "|---|{}", "---:|".repeat(Scheme::ALL.len()));
+    for row in rows {
+        let ct = row.runs.iter().find(|r| r.scheme == "ct").map(|r| r.rms_error_late_m);
+        let _ = write!(out, "| {} |", row.effect);
+        for r in &row.runs {
+            let cell = if r.diverged {
+                "DIVERGED".to_string()
+            } else {
+                let ratio = ct.map(|c| r.rms_error_late_m / c).unwrap_or(f64::NAN);
+                format!("{:.3} ({ratio:.3}×)", r.rms_error_late_m * 1e3)
+            };
+            let _ = write!(out, " {cell} |");
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(out, "cells: late RMS ‖E‖ in mm (ratio to ct on the same effect)");
+    out
+}

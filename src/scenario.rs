@@ -158,6 +158,13 @@ pub struct NnFile {
     pub kp_train_factor: f64,
     /// Learning rate η per scheme.
     pub eta: EtaFile,
+    /// Skip training while the actuators saturate (anti-windup; no effect without torque limits).
+    #[serde(default = "yes")]
+    pub pause_when_saturated: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// `[controller.nn.eta]`: η for each NN scheme.
@@ -422,6 +429,41 @@ fn apply_override(root: &mut toml::Table, file: &str, spec: &str) -> Result<(), 
     Ok(())
 }
 
+/// Merge `over` into `base`: tables key by key, anything else replaced.
+fn deep_merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => deep_merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// Replace a table's `base = "file"` by the merged contents of that file (recursively).
+fn resolve_base(mut table: toml::Table, file: &str, dir: &Path, depth: usize) -> Result<toml::Table, ScenarioError> {
+    let Some(base) = table.remove("base") else {
+        return Ok(table);
+    };
+    let toml::Value::String(rel) = base else {
+        return Err(err(file, "base", "a file name (string) relative to this file"));
+    };
+    if depth > 8 {
+        return Err(err(file, "base", "a chain of at most 8 base files (is there a cycle?)"));
+    }
+    let path = dir.join(&rel);
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| err(file, "base", format!("a readable scenario file; {name}: {e}")))?;
+    let parent: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ScenarioError(format!("{name}: {}", e.message().trim())))?;
+    let mut merged = resolve_base(parent, &name, path.parent().unwrap_or(Path::new(".")), depth + 1)?;
+    deep_merge(&mut merged, table);
+    Ok(merged)
+}
+
 /// 1-based line and column of a byte offset.
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -437,16 +479,23 @@ impl Scenario {
     }
 
     /// Read and validate a file, then apply overrides.
+    ///
+    /// A file may start from another with `base = "other.toml"` (relative to its own folder): its
+    /// tables are merged key by key over the base's, and arrays (including `[[events]]`) replace.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, ScenarioError> {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|e| ScenarioError(format!("{name}: cannot read: {e}")))?;
-        Self::parse(&text, &name, overrides)
+        Self::parse_in(&text, &name, path.parent(), overrides)
     }
 
-    /// Parse, override and validate TOML text; `file` names it in errors.
+    /// Parse, override and validate TOML text; `file` names it in errors. A `base` key is resolved
+    /// against the current directory.
     pub fn parse(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        // First pass on the text itself, so errors in the file carry line and column.
+        Self::parse_in(text, file, None, overrides)
+    }
+
+    fn parse_in(text: &str, file: &str, dir: Option<&Path>, overrides: &[String]) -> Result<Self, ScenarioError> {
         let located = |e: &toml::de::Error, key: Option<String>| {
             let at = e
                 .span()
@@ -458,31 +507,28 @@ impl Scenario {
             let key = key.filter(|k| k != ".").map(|k| format!(" key `{k}`:")).unwrap_or_default();
             ScenarioError(format!("{file}{at}:{key} {}", e.message().trim()))
         };
-        let first: Result<Scenario, ScenarioError> = toml::Deserializer::parse(text)
-            .map_err(|e| located(&e, None))
-            .and_then(|de| {
-                serde_path_to_error::deserialize(de)
-                    .map_err(|e| located(e.inner(), Some(e.path().to_string())))
-            });
-        let scenario = match (first, overrides.is_empty()) {
-            (Ok(s), true) => s,
-            (Err(e), _) => return Err(e),
-            (Ok(_), false) => {
-                let mut table: toml::Table = text
-                    .parse()
-                    .map_err(|e: toml::de::Error| ScenarioError(format!("{file}: {e}")))?;
-                for o in overrides {
-                    apply_override(&mut table, file, o)?;
-                }
-                let value = toml::Value::Table(table);
-                serde_path_to_error::deserialize(value).map_err(|e| {
-                    ScenarioError(format!(
-                        "{file} (after --set): key `{}`: {}",
-                        e.path(),
-                        e.inner().to_string().trim()
-                    ))
-                })?
+        let mut table: toml::Table = text.parse().map_err(|e| located(&e, None))?;
+        let has_base = table.contains_key("base");
+        let scenario: Scenario = if !has_base && overrides.is_empty() {
+            // Straight from the text, so that type errors carry line and column.
+            let de = toml::Deserializer::parse(text).map_err(|e| located(&e, None))?;
+            serde_path_to_error::deserialize(de)
+                .map_err(|e| located(e.inner(), Some(e.path().to_string())))?
+        } else {
+            if has_base {
+                table = resolve_base(table, file, dir.unwrap_or(Path::new(".")), 0)?;
             }
+            for o in overrides {
+                apply_override(&mut table, file, o)?;
+            }
+            let note = match (has_base, overrides.is_empty()) {
+                (true, true) => " (merged with its base)",
+                (false, false) => " (after --set)",
+                _ => " (merged with its base, after --set)",
+            };
+            serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+                ScenarioError(format!("{file}{note}: key `{}`: {}", e.path(), e.inner().to_string().trim()))
+            })?
         };
         scenario.validate(file)?;
         Ok(scenario)
@@ -731,6 +777,7 @@ impl Scenario {
             kp_train_factor: c.nn.kp_train_factor,
             inputs: c.nn.inputs,
             seed: self.seed,
+            pause_when_saturated: c.nn.pause_when_saturated,
         };
         CartesianController::new(
             scheme,

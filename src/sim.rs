@@ -249,6 +249,7 @@ pub fn run<const N: usize>(
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.io.noise_seed);
     let noisy = cfg.io.q_noise_rad > 0.0 || cfg.io.qd_noise_radps > 0.0;
     let mut was_singular = false;
+    let mut saturated = false;
     let mut steps: u64 = 0;
     let mut diverged = None;
     let mut interrupted = false;
@@ -310,7 +311,12 @@ pub fn run<const N: usize>(
         }
 
         let (q, qd) = (plant.q(), plant.qd());
-        let mut sensed = Sensed { t_s: t, q, qd };
+        let mut sensed = Sensed {
+            t_s: t,
+            q,
+            qd,
+            saturated,
+        };
         if noisy {
             for i in 0..N {
                 let nq: f64 = StandardNormal.sample(&mut rng);
@@ -332,8 +338,9 @@ pub fn run<const N: usize>(
         }
         delay.rotate_right(1);
         delay[0] = cmd.tau;
-        let tau_applied = delay[cfg.io.delay_periods]
-            .zip_map(&cfg.io.torque_limit_nm, |tau, lim| tau.clamp(-lim, lim));
+        let tau_wanted = delay[cfg.io.delay_periods];
+        let tau_applied = tau_wanted.zip_map(&cfg.io.torque_limit_nm, |tau, lim| tau.clamp(-lim, lim));
+        saturated = tau_applied != tau_wanted;
         let (x, xd) = task_state(plant.ee_position(), plant.ee_velocity(), &q, &qd);
         let e = desired.x - x;
         let rec = Record {
@@ -390,4 +397,32 @@ pub fn run<const N: usize>(
         interrupted,
         divergence: diverged,
     })
+}
+
+/// A sink that keeps every record and event in memory (for figures and tests).
+#[derive(Clone, Debug, Default)]
+pub struct Recorder<const N: usize> {
+    /// Every record, in order.
+    pub records: Vec<Record<N>>,
+    /// Every event as (t_s, kind, detail).
+    pub events: Vec<(f64, String, String)>,
+    /// The summary, once the run is over.
+    pub summary: Option<Summary>,
+}
+
+impl<const N: usize> Sink<N> for Recorder<N> {
+    fn record(&mut self, rec: &Record<N>) -> anyhow::Result<()> {
+        self.records.push(*rec);
+        Ok(())
+    }
+
+    fn event(&mut self, t_s: f64, kind: &str, detail: &str) -> anyhow::Result<()> {
+        self.events.push((t_s, kind.to_string(), detail.to_string()));
+        Ok(())
+    }
+
+    fn finish(&mut self, summary: &Summary) -> anyhow::Result<()> {
+        self.summary = Some(summary.clone());
+        Ok(())
+    }
 }
