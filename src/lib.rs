@@ -7,8 +7,6 @@
 
 pub mod control;
 pub mod experiment;
-pub mod figures;
-pub mod log;
 pub mod metrics;
 pub mod model;
 pub mod nn;
