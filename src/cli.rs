@@ -110,6 +110,106 @@ pub enum Command {
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
+    /// Run a sweep file: axes over scenario keys and schemes, in parallel.
+    Sweep {
+        /// The sweep file.
+        file: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Write sweep.csv and sweep.json here.
+        #[arg(long)]
+        out_dir: Option<PathBuf>,
+        /// Also write one MCAP log per case into --out-dir.
+        #[arg(long, requires = "out_dir")]
+        mcap: bool,
+        /// Run only the i-th of n interleaved slices of the cases, as i/n (0-based).
+        #[arg(long, value_parser = parse_shard)]
+        shard: Option<(usize, usize)>,
+        /// Print the results as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Join the sweep.json of several shard output directories into the whole sweep's table.
+    SweepMerge {
+        /// Shard output directories (or their sweep.json files).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Write the merged sweep.csv and sweep.json here.
+        #[arg(long)]
+        out_dir: Option<PathBuf>,
+        /// Print the merged results as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run the robustness suite for every controller and print the matrix.
+    Robustness {
+        /// Folder of robustness scenarios.
+        #[arg(long, default_value = "scenarios/robustness")]
+        dir: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (i, n) = s.split_once('/').ok_or("expected i/n, e.g. 0/4")?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| "expected i/n with whole numbers")?,
+        n.trim().parse().map_err(|_| "expected i/n with whole numbers")?,
+    );
+    if n == 0 || i >= n {
+        return Err(format!("expected 0 ≤ i < n, got {i}/{n}"));
+    }
+    Ok((i, n))
+}
+
+/// A progress bar on stderr that appears only on a terminal, and only once a second has passed.
+fn progress_bar(len: u64, unit: &str) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    let bar = indicatif::ProgressBar::hidden();
+    bar.set_length(len);
+    if std::io::stderr().is_terminal() {
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit} ({{eta}} left)"))
+                .expect("a valid template"),
+        );
+    }
+    bar
+}
+
+/// Reveal a hidden bar after its first second, on a terminal.
+fn reveal_after_a_second(bar: &indicatif::ProgressBar, started: std::time::Instant) {
+    use std::io::IsTerminal;
+    if bar.is_hidden() && started.elapsed().as_secs_f64() > 1.0 && std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+    }
+}
+
+/// A sink that moves a progress bar with simulated time.
+struct ProgressSink {
+    bar: indicatif::ProgressBar,
+    started: std::time::Instant,
+    count: u64,
+}
+
+impl crate::sim::Sink<{ crate::scenario::LINKS }> for ProgressSink {
+    fn record(&mut self, rec: &crate::sim::Record<{ crate::scenario::LINKS }>) -> anyhow::Result<()> {
+        self.count += 1;
+        if self.count % 64 == 0 {
+            reveal_after_a_second(&self.bar, self.started);
+            self.bar.set_position((rec.t_s * 1e3) as u64);
+        }
+        Ok(())
+    }
+    fn event(&mut self, _: f64, _: &str, _: &str) -> anyhow::Result<()> {
+        Ok(())
+    }
+    fn finish(&mut self, _: &Summary) -> anyhow::Result<()> {
+        self.bar.finish_and_clear();
+        Ok(())
+    }
 }
 
 fn parse_scheme(s: &str) -> Result<Scheme, String> {
@@ -169,13 +269,18 @@ fn print_json<T: serde::Serialize>(v: &T) {
 /// Run one controller, logging to `out` if given.
 fn run_one(sc: &Scenario, scheme: Scheme, out: Option<&Path>, log_every: u64) -> Result<Summary, CliError> {
     let stop = stop_flag();
+    let mut progress = ProgressSink {
+        bar: progress_bar((sc.timing.duration_s * 1e3) as u64, "ms simulated"),
+        started: std::time::Instant::now(),
+        count: 0,
+    };
     let outcome = match out {
         Some(path) => {
             let mut sink = crate::log::McapSink::create(path, sc, scheme, log_every as usize)
                 .map_err(|e| CliError::Run(e.context(format!("cannot create {}", path.display()))))?;
-            experiment::run_scenario(sc, scheme, &mut [&mut sink], Some(&stop))?
+            experiment::run_scenario(sc, scheme, &mut [&mut sink, &mut progress], Some(&stop))?
         }
-        None => experiment::run_scenario(sc, scheme, &mut [], Some(&stop))?,
+        None => experiment::run_scenario(sc, scheme, &mut [&mut progress], Some(&stop))?,
     };
     if let Some(why) = &outcome.divergence {
         eprintln!("armlab: {} diverged at {}: {why}", scheme, sc.name);
@@ -260,6 +365,75 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 return Err(CliError::Input(bad.join("\n")));
             }
         }
+        Command::Sweep { file, threads, out_dir, mcap, shard, json } => {
+            let sweep = crate::sweep::Sweep::load(&file)?;
+            let (i, n) = shard.unwrap_or((0, 1));
+            let count = sweep.cases.iter().filter(|(c, _)| c.index % n == i).count();
+            let bar = progress_bar(count as u64, "cases");
+            let started = std::time::Instant::now();
+            let tick = || {
+                reveal_after_a_second(&bar, started);
+                bar.inc(1);
+            };
+            let out = sweep.run(threads, i, n, &tick);
+            bar.finish_and_clear();
+            if let Some(dir) = &out_dir {
+                crate::sweep::write(&out, dir)
+                    .map_err(|e| CliError::Run(anyhow::anyhow!("cannot write to {}: {e}", dir.display())))?;
+                if mcap {
+                    for (case, sc) in sweep.cases.iter().filter(|(c, _)| c.index % n == i) {
+                        let path = dir.join(format!("case_{:05}_{}.mcap", case.index, case.scheme));
+                        run_one(sc, case.scheme, Some(&path), 1)?;
+                    }
+                }
+            }
+            if json {
+                print_json(&out);
+            } else {
+                print!("{}", crate::sweep::table(&out));
+            }
+        }
+        Command::SweepMerge { dirs, out_dir, json } => {
+            let parts = dirs
+                .iter()
+                .map(|d| crate::sweep::read(d))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(CliError::Input)?;
+            let out = crate::sweep::merge(parts).map_err(CliError::Input)?;
+            if let Some(dir) = &out_dir {
+                crate::sweep::write(&out, dir)
+                    .map_err(|e| CliError::Run(anyhow::anyhow!("cannot write to {}: {e}", dir.display())))?;
+            }
+            if json {
+                print_json(&out);
+            } else {
+                print!("{}", crate::sweep::table(&out));
+            }
+        }
+        Command::Robustness { dir, json } => {
+            let scenarios = load_suite(&dir)?;
+            let rows = experiment::robustness(&scenarios);
+            if json {
+                print_json(&rows);
+            } else {
+                print!("{}", report::robustness_table(&rows));
+            }
+        }
     }
     Ok(())
+}
+
+/// Every scenario file in a folder, sorted by name.
+pub fn load_suite(dir: &Path) -> Result<Vec<Scenario>, CliError> {
+    let entries = std::fs::read_dir(dir)
+        .map_err(|e| CliError::Input(format!("{}: cannot read the suite folder: {e}", dir.display())))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(CliError::Input(format!("{}: no scenario files (*.toml)", dir.display())));
+    }
+    files.iter().map(|f| Scenario::load(f, &[]).map_err(CliError::from)).collect()
 }
