@@ -5,13 +5,17 @@
 //! Mertzios ("Neural network schemes in Cartesian space control of robot manipulators").
 #![warn(missing_docs)]
 
+pub mod cli;
 pub mod control;
 pub mod experiment;
+pub mod figures;
+pub mod log;
 pub mod metrics;
 pub mod model;
 pub mod nn;
 pub mod plant;
 pub mod report;
 pub mod scenario;
+pub mod sweep;
 pub mod sim;
 pub mod trajectory;

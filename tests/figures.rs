@@ -1,0 +1,230 @@
+//! Every figure renders, as well-formed and non-blank SVG and PNG, for a short paper run; the
+//! reproduction writes its summary, report and figures; an MCAP log plots from the file alone.
+//!
+//! `cargo test --release --test figures -- --ignored write_docs_figures` regenerates
+//! `docs/figures/` for the full built-in paper scenario.
+
+use armlab::control::Scheme;
+use armlab::figures::{self, Figure};
+use armlab::scenario::Scenario;
+use std::collections::{BTreeMap, HashSet};
+use std::path::{Path, PathBuf};
+
+/// A fresh, empty directory under the system temp dir.
+fn tmp_dir(tag: &str) -> PathBuf {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let dir = std::env::temp_dir().join(format!("armlab-figures-{tag}-{}-{nanos}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn short_paper() -> Scenario {
+    let mut sc = Scenario::paper();
+    sc.timing.duration_s = 2.0;
+    sc
+}
+
+/// Decode a PNG, check its size, and that it is not blank: many colours, some ink, mostly paper.
+/// Returns (width, height, RGB pixels).
+fn check_png(path: &Path, min: (u32, u32)) -> (u32, u32, Vec<[u8; 3]>) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let decoder = png::Decoder::new(std::io::BufReader::new(file));
+    let mut reader = decoder.read_info().unwrap_or_else(|e| panic!("{}: not a PNG: {e}", path.display()));
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.bit_depth, png::BitDepth::Eight, "{}", path.display());
+    let channels = match info.color_type {
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+        other => panic!("{}: unexpected colour type {other:?}", path.display()),
+    };
+    let (w, h) = (info.width, info.height);
+    assert!(w >= min.0 && h >= min.1, "{}: {w}×{h} is smaller than {min:?}", path.display());
+    let px: Vec<[u8; 3]> = buf[..info.buffer_size()]
+        .chunks_exact(channels)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    assert_eq!(px.len(), (w * h) as usize);
+    let colours: HashSet<[u8; 3]> = px.iter().copied().collect();
+    assert!(colours.len() > 20, "{}: only {} distinct colours", path.display(), colours.len());
+    let ink = px.iter().filter(|p| p.iter().map(|&c| c as u32).sum::<u32>() < 3 * 200).count();
+    let frac = ink as f64 / px.len() as f64;
+    assert!(frac > 0.005 && frac < 0.6, "{}: {:.2}% dark pixels", path.display(), frac * 100.0);
+    (w, h, px)
+}
+
+/// Check an SVG file is a non-trivial SVG document with drawn lines and text.
+fn check_svg(path: &Path) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let body = text.trim_start();
+    assert!(
+        body.starts_with("<svg") || (body.starts_with("<?xml") && body.contains("<svg")),
+        "{}: does not start as an SVG document",
+        path.display()
+    );
+    assert!(text.trim_end().ends_with("</svg>"), "{}: not closed", path.display());
+    assert!(text.contains("<polyline") || text.contains("<path"), "{}: no lines", path.display());
+    assert!(text.contains("<text"), "{}: no text", path.display());
+    assert!(text.len() > 5_000, "{}: only {} bytes", path.display(), text.len());
+    // Crude well-formedness: every opened element is closed.
+    let opens = text.matches('<').count();
+    let closes = text.matches('>').count();
+    assert_eq!(opens, closes, "{}: unbalanced angle brackets", path.display());
+}
+
+/// Rows of a PNG with any dark pixel, as a fraction of the band [y0, y1).
+fn ink_in_band(px: &[[u8; 3]], w: u32, y0: u32, y1: u32) -> usize {
+    (y0..y1)
+        .filter(|y| (0..w).any(|x| px[(y * w + x) as usize].iter().all(|&c| c < 100)))
+        .count()
+}
+
+const EXPECTED: [&str; 10] = [
+    "fig3_desired_path",
+    "fig4_ct",
+    "fig5a_tau",
+    "fig5b_force",
+    "fig5c_u",
+    "fig5d_xd",
+    "fig6_v",
+    "extra_error_norm",
+    "extra_phi",
+    "extra_arm",
+];
+
+fn check_figures(figs: &[Figure]) {
+    let names: Vec<&str> = figs.iter().map(|f| f.name.as_str()).collect();
+    assert_eq!(names, EXPECTED);
+    for f in figs {
+        check_svg(&f.svg);
+        let (w, _, px) = check_png(&f.png, (800, 500));
+        // The title is text drawn with the embedded font: the top band must have ink in it.
+        assert!(ink_in_band(&px, w, 0, 45) >= 8, "{}: no title text drawn", f.png.display());
+        assert!(!f.caption.is_empty() && !f.verdict.is_empty(), "{}: empty caption or verdict", f.name);
+    }
+}
+
+#[test]
+fn every_figure_renders_for_a_short_paper_run() {
+    let sc = short_paper();
+    let runs = figures::run_all(&sc, &figures::no_extra_sinks).unwrap();
+    assert_eq!(runs.iter().map(|r| r.0).collect::<Vec<_>>(), Scheme::ALL);
+    let dir = tmp_dir("paper");
+    let figs = figures::paper_figures(&sc, &runs, &dir).unwrap();
+    check_figures(&figs);
+    // The tracking figures are meant to compare: the NN schemes' verdicts cite ct.
+    let tau = figs.iter().find(|f| f.name == "fig5a_tau").unwrap();
+    assert!(tau.verdict.contains("ct"), "{}", tau.verdict);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn missing_runs_leave_their_figures_out() {
+    let sc = short_paper();
+    let runs: Vec<_> = figures::run_all(&sc, &figures::no_extra_sinks)
+        .unwrap()
+        .into_iter()
+        .filter(|(s, _)| *s == Scheme::Ct)
+        .collect();
+    let dir = tmp_dir("ct-only");
+    let figs = figures::paper_figures(&sc, &runs, &dir).unwrap();
+    let names: Vec<&str> = figs.iter().map(|f| f.name.as_str()).collect();
+    assert_eq!(names, ["fig3_desired_path", "fig4_ct", "extra_error_norm", "extra_arm"]);
+    for f in &figs {
+        check_svg(&f.svg);
+        check_png(&f.png, (800, 500));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn reproduce_writes_summary_figures_and_report() {
+    let sc = short_paper();
+    let dir = tmp_dir("reproduce");
+    let summaries = figures::reproduce(&sc, &dir).unwrap();
+    assert_eq!(
+        summaries.iter().map(|s| s.scheme.as_str()).collect::<Vec<_>>(),
+        Scheme::ALL.map(|s| s.name())
+    );
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json.as_array().unwrap().len(), Scheme::ALL.len());
+    assert_eq!(json[0]["scheme"], "ct");
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(md.contains("| controller |"), "no comparison table");
+    for name in EXPECTED {
+        let link = format!("]({name}.png)");
+        assert!(md.contains(&link), "report.md does not embed {name}.png");
+        assert!(dir.join(format!("{name}.png")).is_file());
+        assert!(dir.join(format!("{name}.svg")).is_file());
+    }
+    // Every figure has a verdict line, and the claims section decided each claim.
+    assert_eq!(md.matches("**Against the paper:**").count(), EXPECTED.len());
+    assert!(md.matches("**Agrees**").count() + md.matches("**Disagrees**").count() == 4, "{md}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Write a small MCAP log by hand: `/arm/cartesian` as JSON, the end effector closing on a circle.
+fn write_mcap(path: &Path, with_topic: bool) {
+    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = mcap::Writer::new(file).unwrap();
+    let schema = serde_json::json!({
+        "type": "object",
+        "properties": {
+            "t": {"type": "number"},
+            "x": {"type": "array", "items": {"type": "number"}},
+            "x_des": {"type": "array", "items": {"type": "number"}},
+            "e_norm": {"type": ["number", "null"]}
+        }
+    });
+    let sid = w.add_schema("armlab.Cartesian", "jsonschema", schema.to_string().as_bytes()).unwrap();
+    let topic = if with_topic { "/arm/cartesian" } else { "/other" };
+    let ch = w.add_channel(sid, topic, "json", &BTreeMap::new()).unwrap();
+    for k in 0..400u32 {
+        let t = k as f64 * 0.01;
+        let des = [1.4 + 0.2 * (t).cos(), 1.2 + 0.2 * (t).sin()];
+        let gap = 0.3 * (-3.0 * t).exp() + 1e-4;
+        let x = [des[0] - gap, des[1] - gap * 0.5];
+        let e = ((des[0] - x[0]).powi(2) + (des[1] - x[1]).powi(2)).sqrt();
+        let msg = serde_json::json!({"t": t, "x": x, "x_des": des, "e_norm": if k == 7 { serde_json::Value::Null } else { e.into() }});
+        let ns = (t * 1e9).round() as u64;
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader { channel_id: ch, sequence: k, log_time: ns, publish_time: ns },
+            msg.to_string().as_bytes(),
+        )
+        .unwrap();
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn plot_log_draws_an_mcap_file_as_svg_or_png() {
+    let dir = tmp_dir("mcap");
+    let log = dir.join("run.mcap");
+    write_mcap(&log, true);
+    figures::plot_log(&log, &dir.join("run.png")).unwrap();
+    let (w, _, px) = check_png(&dir.join("run.png"), (800, 500));
+    assert!(ink_in_band(&px, w, 0, 45) >= 8, "no title text");
+    figures::plot_log(&log, &dir.join("run.svg")).unwrap();
+    check_svg(&dir.join("run.svg"));
+    // A wrong extension and a file without the topic are errors that say what is wrong.
+    let e = figures::plot_log(&log, &dir.join("run.jpg")).unwrap_err();
+    assert!(format!("{e:#}").contains(".svg or .png"), "{e:#}");
+    let other = dir.join("other.mcap");
+    write_mcap(&other, false);
+    let e = figures::plot_log(&other, &dir.join("other.png")).unwrap_err();
+    assert!(format!("{e:#}").contains("/arm/cartesian"), "{e:#}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Regenerate `docs/figures/` for the full built-in paper scenario (run on demand).
+#[test]
+#[ignore]
+fn write_docs_figures() {
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures");
+    let summaries = figures::reproduce(&Scenario::paper(), &out).unwrap();
+    assert_eq!(summaries.len(), Scheme::ALL.len());
+    println!("wrote {}", out.display());
+}

@@ -1,0 +1,347 @@
+//! The MCAP log read back against the records of the run that wrote it.
+
+use armlab::control::Scheme;
+use armlab::experiment::run_scenario;
+use armlab::log::{self, McapSink, topics};
+use armlab::metrics::Summary;
+use armlab::scenario::{EventFile, LINKS, Scenario};
+use armlab::sim::{Record, Sink};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// A sink that keeps everything it is given.
+#[derive(Default)]
+struct Collect {
+    records: Vec<Record<LINKS>>,
+    events: Vec<(f64, String, String)>,
+    summary: Option<Summary>,
+}
+
+impl Sink<LINKS> for Collect {
+    fn record(&mut self, rec: &Record<LINKS>) -> anyhow::Result<()> {
+        self.records.push(*rec);
+        Ok(())
+    }
+    fn event(&mut self, t_s: f64, kind: &str, detail: &str) -> anyhow::Result<()> {
+        self.events.push((t_s, kind.into(), detail.into()));
+        Ok(())
+    }
+    fn finish(&mut self, summary: &Summary) -> anyhow::Result<()> {
+        self.summary = Some(summary.clone());
+        Ok(())
+    }
+}
+
+/// Passes records and events on, but never `finish`: the sink is dropped as on an error path.
+struct NoFinish(McapSink);
+
+impl Sink<LINKS> for NoFinish {
+    fn record(&mut self, rec: &Record<LINKS>) -> anyhow::Result<()> {
+        self.0.record(rec)
+    }
+    fn event(&mut self, t_s: f64, kind: &str, detail: &str) -> anyhow::Result<()> {
+        self.0.event(t_s, kind, detail)
+    }
+    fn finish(&mut self, _: &Summary) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("log-{name}.mcap"))
+}
+
+fn short_paper() -> Scenario {
+    let mut sc = Scenario::paper();
+    sc.timing.duration_s = 2.0;
+    sc
+}
+
+fn f64s(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("expected an array, got {v}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap_or(f64::NAN))
+        .collect()
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("expected a number, got {v}"))
+}
+
+/// The stored summary equals the run's, field by field.
+fn assert_summary_matches(stored: &std::collections::BTreeMap<String, String>, s: &Summary) {
+    // Numbers in round-trip form; NaN (an RMS over no samples) and none are stored as "null".
+    let same = |k: &str, x: f64| {
+        if x.is_nan() {
+            assert_eq!(stored[k], "null", "{k}");
+        } else {
+            let got: f64 = stored[k].parse().unwrap_or_else(|_| panic!("{k} = {:?} is not a number", stored[k]));
+            assert_eq!(got, x, "{k}");
+        }
+    };
+    assert_eq!(stored["scenario"], s.scenario);
+    assert_eq!(stored["scheme"], s.scheme);
+    same("rms_error_m", s.rms_error_m);
+    same("rms_error_late_m", s.rms_error_late_m);
+    same("max_error_m", s.max_error_m);
+    same("final_error_m", s.final_error_m);
+    same("converge_time_s", s.converge_time_s.unwrap_or(f64::NAN));
+    same("rms_v", s.rms_v);
+    same("rms_phi", s.rms_phi);
+    same("peak_torque_nm", s.peak_torque_nm);
+    assert_eq!(stored["steps"], s.steps.to_string());
+    assert_eq!(stored["diverged"], s.diverged.to_string());
+    for k in log::WALL_CLOCK_FIELDS {
+        assert!(!stored.contains_key(k), "{k} varies run to run and must not be stored");
+    }
+    assert_eq!(*stored, log::summary_metadata(s));
+}
+
+#[test]
+fn the_log_holds_every_record_exactly() {
+    let sc = short_paper();
+    let (p1, p3) = (tmp("every"), tmp("every3"));
+    let mut all = McapSink::create(&p1, &sc, Scheme::Tau, 1).unwrap();
+    let mut third = McapSink::create(&p3, &sc, Scheme::Tau, 3).unwrap();
+    let mut got = Collect::default();
+    let out = run_scenario(&sc, Scheme::Tau, &mut [&mut got, &mut all, &mut third], None).unwrap();
+    drop((all, third)); // finish already closed them; dropping is a no-op
+    let n = got.records.len();
+    assert_eq!(n, 200);
+    assert!(out.divergence.is_none());
+
+    let info = log::inspect(&p1).unwrap();
+    assert!(info.problems.is_empty(), "{:?}", info.problems);
+    for (topic, schema, count) in [
+        (topics::JOINT_STATE, "armlab.JointState", n),
+        (topics::CARTESIAN, "armlab.Cartesian", n),
+        (topics::CONTROLLER, "armlab.Controller", n),
+        (topics::EVENTS, "armlab.Event", got.events.len()),
+        (topics::TF, "foxglove.FrameTransforms", n),
+        (topics::SCENE, "foxglove.SceneUpdate", 1),
+    ] {
+        let c = info.channel(topic).unwrap_or_else(|| panic!("no {topic}"));
+        assert_eq!((c.schema.as_str(), c.message_encoding.as_str(), c.messages), (schema, "json", count as u64), "{topic}");
+    }
+    assert_eq!(info.compression, "zstd");
+    assert_eq!(info.start_s, Some(0.0));
+    assert!((info.end_s.unwrap() - got.records[n - 1].t_s).abs() < 1e-9);
+    assert_eq!(info.metadata["seed"]["seed"], "1");
+    assert_eq!(info.metadata["scenario"]["toml"], sc.to_toml());
+    assert_eq!(info.metadata["versions"]["armlab"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(info.metadata["run"]["scheme"], "tau");
+    assert_summary_matches(info.summary().unwrap(), &out.summary);
+    let text = info.to_string();
+    assert!(text.contains("/arm/joint_state") && text.contains("rms_error_m"), "{text}");
+
+    let js = log::read_topic(&p1, topics::JOINT_STATE).unwrap();
+    let cart = log::read_topic(&p1, topics::CARTESIAN).unwrap();
+    let ctl = log::read_topic(&p1, topics::CONTROLLER).unwrap();
+    let tf = log::read_topic(&p1, topics::TF).unwrap();
+    let l1 = sc.true_arm().links[0].length_m;
+    for (k, r) in got.records.iter().enumerate() {
+        for m in [&js[k], &cart[k], &ctl[k]] {
+            assert_eq!(num(&m["t"]), r.t_s);
+        }
+        assert_eq!(f64s(&js[k]["q"]), r.q.as_slice());
+        assert_eq!(f64s(&js[k]["qd"]), r.qd.as_slice());
+        assert_eq!(f64s(&js[k]["tau"]), r.tau_applied.as_slice());
+        assert_eq!(f64s(&cart[k]["x"]), r.x.as_slice());
+        assert_eq!(f64s(&cart[k]["x_des"]), r.desired.x.as_slice());
+        assert_eq!(f64s(&cart[k]["xdd_des"]), r.desired.xdd.as_slice());
+        assert_eq!(f64s(&cart[k]["e"]), r.e.as_slice());
+        assert_eq!(num(&cart[k]["e_norm"]), r.e_norm);
+        assert_eq!(f64s(&ctl[k]["phi"]), r.cmd.phi.as_slice());
+        assert_eq!(f64s(&ctl[k]["v"]), r.cmd.v.as_slice());
+        assert_eq!(f64s(&ctl[k]["u"]), r.cmd.u.as_slice());
+        assert_eq!(f64s(&ctl[k]["f"]), r.cmd.f.as_slice());
+        assert_eq!(ctl[k]["scheme"], "tau");
+        let chain = tf[k]["transforms"].as_array().unwrap();
+        let frames: Vec<(&str, &str)> = chain
+            .iter()
+            .map(|t| (t["parent_frame_id"].as_str().unwrap(), t["child_frame_id"].as_str().unwrap()))
+            .collect();
+        assert_eq!(frames, [("world", "link1"), ("link1", "link2"), ("link2", "ee")]);
+        assert_eq!(num(&chain[0]["rotation"]["z"]), (0.5 * r.q[0]).sin());
+        assert_eq!(num(&chain[1]["rotation"]["w"]), (0.5 * r.q[1]).cos());
+        assert_eq!(num(&chain[1]["translation"]["x"]), l1);
+        let ns = (r.t_s * 1e9).round() as u64;
+        assert_eq!(chain[0]["timestamp"]["sec"].as_u64().unwrap() * 1_000_000_000 + chain[0]["timestamp"]["nsec"].as_u64().unwrap(), ns);
+    }
+    let scene = log::read_topic(&p1, topics::SCENE).unwrap();
+    let entities = scene[0]["entities"].as_array().unwrap();
+    let ids: Vec<&str> = entities.iter().map(|e| e["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["link1", "link2", "ee", "desired_path"]);
+    assert_eq!(entities[0]["frame_id"], "link1");
+    assert_eq!(entities[3]["lines"][0]["points"].as_array().unwrap().len(), log::PATH_POINTS);
+    let events = log::read_topic(&p1, topics::EVENTS).unwrap();
+    for (e, (t, kind, detail)) in events.iter().zip(&got.events) {
+        assert_eq!((num(&e["t"]), e["kind"].as_str().unwrap(), e["detail"].as_str().unwrap()), (*t, kind.as_str(), detail.as_str()));
+    }
+
+    // One record in three: records 0, 3, 6, …
+    let info3 = log::inspect(&p3).unwrap();
+    assert!(info3.problems.is_empty(), "{:?}", info3.problems);
+    for topic in [topics::JOINT_STATE, topics::CARTESIAN, topics::CONTROLLER, topics::TF] {
+        assert_eq!(info3.channel(topic).unwrap().messages, n.div_ceil(3) as u64, "{topic}");
+    }
+    let js3 = log::read_topic(&p3, topics::JOINT_STATE).unwrap();
+    for (m, r) in js3.iter().zip(got.records.iter().step_by(3)) {
+        assert_eq!(num(&m["t"]), r.t_s);
+        assert_eq!(f64s(&m["q"]), r.q.as_slice());
+    }
+    assert_eq!(info3.metadata["run"]["log_every"], "3");
+    assert!(log::read_topic(&p3, "/nope").is_err());
+}
+
+#[test]
+fn the_same_run_gives_the_same_bytes() {
+    let mut sc = short_paper();
+    // An event, so that /events is part of the comparison.
+    sc.events.push(EventFile::AttachPayload {
+        t_s: 0.5,
+        mass_kg: 0.3,
+        link: None,
+        at_m: None,
+        name: "payload".into(),
+    });
+    let files: Vec<Vec<u8>> = ["same-a", "same-b"]
+        .iter()
+        .map(|name| {
+            let p = tmp(name);
+            let mut sink = McapSink::create(&p, &sc, Scheme::Force, 1).unwrap();
+            run_scenario(&sc, Scheme::Force, &mut [&mut sink], None).unwrap();
+            drop(sink);
+            std::fs::read(&p).unwrap()
+        })
+        .collect();
+    assert!(files[0].len() > 10_000);
+    assert!(files[0] == files[1], "two runs of the same scenario wrote different files");
+    let events = log::read_topic(&tmp("same-a"), topics::EVENTS).unwrap();
+    assert!(events.iter().any(|e| e["kind"] == "attach_payload"), "{events:?}");
+}
+
+#[test]
+fn a_diverged_run_still_gives_a_valid_log() {
+    let mut sc = short_paper();
+    sc.controller.nn.eta.xd = 50.0;
+    let p = tmp("diverged");
+    let mut sink = McapSink::create(&p, &sc, Scheme::Xd, 1).unwrap();
+    let mut got = Collect::default();
+    let out = run_scenario(&sc, Scheme::Xd, &mut [&mut got, &mut sink], None).unwrap();
+    drop(sink);
+    assert!(out.divergence.is_some(), "η = 50 was meant to diverge: {:?}", out.summary);
+    let info = log::inspect(&p).unwrap();
+    assert!(info.problems.is_empty(), "{:?}", info.problems);
+    assert_eq!(info.summary().unwrap()["diverged"], "true");
+    assert_summary_matches(info.summary().unwrap(), &out.summary);
+    let events = log::read_topic(&p, topics::EVENTS).unwrap();
+    let last = events.last().unwrap();
+    assert_eq!(last["kind"], "diverged");
+    assert_eq!(last["detail"].as_str().unwrap(), out.divergence.as_deref().unwrap());
+    // The record of the diverged instant is there too, whatever it holds (null for non-finite).
+    let js = log::read_topic(&p, topics::JOINT_STATE).unwrap();
+    assert_eq!(js.len(), got.records.len());
+    assert_eq!(num(&js.last().unwrap()["t"]), num(&last["t"]));
+}
+
+#[test]
+fn a_log_dropped_without_finish_is_still_valid() {
+    let sc = short_paper();
+    let p = tmp("dropped");
+    let mut sink = NoFinish(McapSink::create(&p, &sc, Scheme::U, 2).unwrap());
+    let mut got = Collect::default();
+    run_scenario(&sc, Scheme::U, &mut [&mut got, &mut sink], None).unwrap();
+    drop(sink);
+    let info = log::inspect(&p).unwrap();
+    assert!(info.summary().is_none());
+    assert!(info.metadata.contains_key("incomplete"));
+    assert_eq!(info.problems, ["the log was closed before the end of the run"]);
+    assert_eq!(info.channel(topics::JOINT_STATE).unwrap().messages, got.records.len().div_ceil(2) as u64);
+    // The summary section (statistics and chunk index) is written, so indexed readers work.
+    let bytes = std::fs::read(&p).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
+    assert_eq!(summary.stats.unwrap().message_count, info.messages);
+    assert!(!summary.chunk_indexes.is_empty());
+}
+
+#[test]
+fn the_recorded_rapier_version_is_the_locked_one() {
+    let lock = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.lock")).unwrap();
+    let at = lock.find("name = \"rapier2d-f64\"\nversion = \"").expect("rapier2d-f64 in Cargo.lock");
+    let rest = &lock[at..];
+    let version = rest.lines().nth(1).unwrap().trim_start_matches("version = ").trim_matches('"');
+    assert_eq!(version, log::RAPIER2D_VERSION, "update armlab::log::RAPIER2D_VERSION");
+}
+
+#[test]
+fn bad_arguments_are_refused() {
+    let sc = short_paper();
+    assert!(McapSink::create(&tmp("zero"), &sc, Scheme::Ct, 0).is_err());
+    assert!(McapSink::create(Path::new("/nonexistent-dir/x.mcap"), &sc, Scheme::Ct, 1).is_err());
+    assert!(log::inspect(Path::new("/nonexistent-dir/x.mcap")).is_err());
+    let junk = tmp("junk");
+    std::fs::write(&junk, b"not an mcap file").unwrap();
+    assert!(log::inspect(&junk).is_err());
+}
+
+/// Cost of logging in the control loop at 1 kHz control (run with `--ignored --nocapture`).
+#[test]
+#[ignore]
+fn logging_cost_at_1khz() {
+    let mut sc = Scenario::paper();
+    sc.timing.duration_s = 20.0;
+    sc.timing.control_period_s = 0.001;
+    let best = |with_log: bool| {
+        (0..5)
+            .map(|_| {
+                let p = tmp("cost");
+                let t0 = std::time::Instant::now();
+                if with_log {
+                    let mut sink = McapSink::create(&p, &sc, Scheme::Tau, 1).unwrap();
+                    run_scenario(&sc, Scheme::Tau, &mut [&mut sink], None).unwrap();
+                } else {
+                    run_scenario(&sc, Scheme::Tau, &mut [], None).unwrap();
+                }
+                t0.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let steps = sc.timing.duration_s / sc.timing.control_period_s;
+    let (bare, logged) = (best(false), best(true));
+    println!(
+        "per control step: {:.2} µs bare, {:.2} µs logged, +{:.1}%",
+        bare / steps * 1e6,
+        logged / steps * 1e6,
+        100.0 * (logged / bare - 1.0)
+    );
+}
+
+/// Writer-thread throughput and the cost of `record` alone (run with `--ignored --nocapture`).
+#[test]
+#[ignore]
+fn writer_throughput() {
+    let mut sc = Scenario::paper();
+    sc.timing.duration_s = 20.0;
+    sc.timing.control_period_s = 0.001;
+    let mut got = Collect::default();
+    run_scenario(&sc, Scheme::Tau, &mut [&mut got], None).unwrap();
+    let m: usize = std::env::var("XN").ok().and_then(|s| s.parse().ok()).unwrap_or(4000); got.records.truncate(m);
+    let n = got.records.len();
+    let p = tmp("throughput");
+    let mut sink = McapSink::create(&p, &sc, Scheme::Tau, 1).unwrap();
+    let t0 = std::time::Instant::now();
+    for r in &got.records {
+        sink.record(r).unwrap();
+    }
+    let sent = t0.elapsed().as_secs_f64();
+    sink.finish(&got.summary.clone().unwrap()).unwrap();
+    let total = t0.elapsed().as_secs_f64();
+    println!(
+        "{n} records: send loop {:.2} µs/record, writer {:.2} µs/record, {} bytes",
+        sent / n as f64 * 1e6,
+        total / n as f64 * 1e6,
+        std::fs::metadata(&p).unwrap().len()
+    );
+}
