@@ -222,69 +222,99 @@ fn divergence<const N: usize>(q: &VecN<N>, qd: &VecN<N>, cmd: &Command<N>, max_w
     None
 }
 
-/// Run `controller` on `plant` along `traj`; every record goes to every sink.
-///
-/// `stop`, when set from outside (a Ctrl-C handler), ends the run at the next control instant; the
-/// sinks still get their `finish`. Sink errors end the run and are returned after `finish`.
-pub fn run<const N: usize>(
-    plant: &mut dyn Plant<N>,
-    controller: &mut dyn Controller<N>,
-    traj: &dyn Trajectory<N>,
-    cfg: &RunConfig<N>,
-    sinks: &mut [&mut dyn Sink<N>],
-    stop: Option<&AtomicBool>,
-) -> anyhow::Result<Outcome> {
-    let started = std::time::Instant::now();
-    let timing = cfg.timing;
-    let sub = timing.steps_per_control();
-    let dt = timing.physics_dt_s;
-    let period = timing.control_period_s;
-    let mut metrics = Metrics::new(timing.duration_s);
-    let mut events = cfg.events.clone();
-    events.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
-    let mut next_event = 0;
-    let mut payloads: Vec<(String, Payload)> = Vec::new();
-    let mut pulse_end: Option<f64> = None;
-    let mut delay = vec![VecN::<N>::zeros(); cfg.io.delay_periods + 1];
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.io.noise_seed);
-    let noisy = cfg.io.q_noise_rad > 0.0 || cfg.io.qd_noise_radps > 0.0;
-    let mut was_singular = false;
-    let mut saturated = false;
-    let mut steps: u64 = 0;
-    let mut diverged = None;
-    let mut interrupted = false;
-    let mut sink_error: Option<anyhow::Error> = None;
+/// What one control period ended in.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Step {
+    /// The period ran; the run goes on.
+    Continue,
+    /// The run reached its duration.
+    Done,
+    /// The state diverged, for this reason; the run is over.
+    Diverged(String),
+}
 
-    macro_rules! emit {
-        ($method:ident ( $($arg:expr),* )) => {
-            for s in sinks.iter_mut() {
-                if let Err(e) = s.$method($($arg),*) {
-                    sink_error.get_or_insert(e);
-                }
-            }
-        };
+/// The loop's state, advanced one control period at a time by [`Runner::step`].
+///
+/// It owns only bookkeeping (clock, events, delay line, noise, metrics); plant, controller, path
+/// and sinks are lent to each call, so the same pieces can be driven step by step (benchmarks) or
+/// to the end ([`run`]).
+pub struct Runner<const N: usize> {
+    cfg: RunConfig<N>,
+    k: usize,
+    steps: u64,
+    metrics: Metrics,
+    next_event: usize,
+    payloads: Vec<(String, Payload)>,
+    payload_list: Vec<Payload>,
+    pulse_end: Option<f64>,
+    delay: Vec<VecN<N>>,
+    rng: ChaCha8Rng,
+    was_singular: bool,
+    saturated: bool,
+    sink_error: Option<anyhow::Error>,
+}
+
+/// Hand a call to every sink, keeping the first error.
+fn emit_all<const N: usize>(
+    sinks: &mut [&mut dyn Sink<N>],
+    first_error: &mut Option<anyhow::Error>,
+    f: impl Fn(&mut dyn Sink<N>) -> anyhow::Result<()>,
+) {
+    for s in sinks.iter_mut() {
+        if let Err(e) = f(&mut **s) {
+            first_error.get_or_insert(e);
+        }
+    }
+}
+
+impl<const N: usize> Runner<N> {
+    /// A runner at t = 0 for these settings (events are sorted by time here).
+    pub fn new(cfg: &RunConfig<N>) -> Self {
+        let mut cfg = cfg.clone();
+        cfg.events.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+        Self {
+            metrics: Metrics::new(cfg.timing.duration_s),
+            delay: vec![VecN::zeros(); cfg.io.delay_periods + 1],
+            rng: ChaCha8Rng::seed_from_u64(cfg.io.noise_seed),
+            cfg,
+            k: 0,
+            steps: 0,
+            next_event: 0,
+            payloads: Vec::new(),
+            payload_list: Vec::new(),
+            pulse_end: None,
+            was_singular: false,
+            saturated: false,
+            sink_error: None,
+        }
     }
 
-    for k in 0..timing.control_steps() {
-        let t = k as f64 * period;
-        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-            interrupted = true;
-            emit!(event(t, "interrupted", "stopped from outside before the end of the run"));
-            break;
-        }
-        // Events due by this instant (with a half-step tolerance for times like 0.1 × 3).
-        while next_event < events.len() && events[next_event].t_s <= t + 0.5 * dt {
-            let ev = &events[next_event];
-            next_event += 1;
+    /// Time of the next control instant, in s.
+    pub fn time_s(&self) -> f64 {
+        self.k as f64 * self.cfg.timing.control_period_s
+    }
+
+    /// Physics steps taken so far.
+    pub fn physics_steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Apply the events due by time `t`.
+    fn apply_events(&mut self, t: f64, plant: &mut dyn Plant<N>, controller: &mut dyn Controller<N>, sinks: &mut [&mut dyn Sink<N>]) {
+        let half_dt = 0.5 * self.cfg.timing.physics_dt_s;
+        // A half-step tolerance, for event times such as 0.1 × 3.
+        while self.next_event < self.cfg.events.len() && self.cfg.events[self.next_event].t_s <= t + half_dt {
+            let ev = self.cfg.events[self.next_event].clone();
+            self.next_event += 1;
             let detail = match &ev.kind {
                 EventKind::AttachPayload { name, payload } => {
-                    payloads.push((name.clone(), *payload));
+                    self.payloads.push((name.clone(), *payload));
                     format!("{name}: {} kg on link {} at {:?} m", payload.mass_kg, payload.link, payload.at_m)
                 }
                 EventKind::DetachPayload { name } => {
-                    let before = payloads.len();
-                    payloads.retain(|(n, _)| name.as_ref().is_some_and(|x| x != n));
-                    format!("{} payload(s) removed", before - payloads.len())
+                    let before = self.payloads.len();
+                    self.payloads.retain(|(n, _)| name.as_ref().is_some_and(|x| x != n));
+                    format!("{} payload(s) removed", before - self.payloads.len())
                 }
                 EventKind::SetFriction { joint, friction } => {
                     plant.set_joint_friction(*joint, *friction);
@@ -295,7 +325,7 @@ pub fn run<const N: usize>(
                 }
                 EventKind::ForcePulse { force_n, duration_s } => {
                     plant.set_external_force(Vector2::from(*force_n));
-                    pulse_end = Some(t + duration_s);
+                    self.pulse_end = Some(t + duration_s);
                     format!("{force_n:?} N for {duration_s} s")
                 }
                 EventKind::Learning { on } => {
@@ -304,43 +334,59 @@ pub fn run<const N: usize>(
                 }
             };
             if matches!(ev.kind, EventKind::AttachPayload { .. } | EventKind::DetachPayload { .. }) {
-                let list: Vec<Payload> = payloads.iter().map(|(_, p)| *p).collect();
-                plant.set_payloads(&list);
+                self.payload_list.clear();
+                self.payload_list.extend(self.payloads.iter().map(|(_, p)| *p));
+                plant.set_payloads(&self.payload_list);
             }
-            emit!(event(t, ev.kind.name(), &detail));
+            emit_all(sinks, &mut self.sink_error, |s| s.event(t, ev.kind.name(), &detail));
         }
+    }
 
+    /// One control period: events, sensing, control, record, then the physics steps of the hold.
+    pub fn step(
+        &mut self,
+        plant: &mut dyn Plant<N>,
+        controller: &mut dyn Controller<N>,
+        traj: &dyn Trajectory<N>,
+        sinks: &mut [&mut dyn Sink<N>],
+    ) -> Step {
+        if self.k >= self.cfg.timing.control_steps() {
+            return Step::Done;
+        }
+        let t = self.time_s();
+        self.apply_events(t, plant, controller, sinks);
+        let io = self.cfg.io;
         let (q, qd) = (plant.q(), plant.qd());
         let mut sensed = Sensed {
             t_s: t,
             q,
             qd,
-            saturated,
+            saturated: self.saturated,
         };
-        if noisy {
+        if io.q_noise_rad > 0.0 || io.qd_noise_radps > 0.0 {
             for i in 0..N {
-                let nq: f64 = StandardNormal.sample(&mut rng);
-                let nqd: f64 = StandardNormal.sample(&mut rng);
-                sensed.q[i] += cfg.io.q_noise_rad * nq;
-                sensed.qd[i] += cfg.io.qd_noise_radps * nqd;
+                let nq: f64 = StandardNormal.sample(&mut self.rng);
+                let nqd: f64 = StandardNormal.sample(&mut self.rng);
+                sensed.q[i] += io.q_noise_rad * nq;
+                sensed.qd[i] += io.qd_noise_radps * nqd;
             }
         }
         let desired = traj.sample(t);
         let cmd = controller.control(&sensed, &desired);
-        if cmd.singular != was_singular {
-            was_singular = cmd.singular;
+        if cmd.singular != self.was_singular {
+            self.was_singular = cmd.singular;
             let (kind, detail) = if cmd.singular {
                 ("singularity", "J near singular: damped inverse in use")
             } else {
                 ("singularity_cleared", "J regular again")
             };
-            emit!(event(t, kind, detail));
+            emit_all(sinks, &mut self.sink_error, |s| s.event(t, kind, detail));
         }
-        delay.rotate_right(1);
-        delay[0] = cmd.tau;
-        let tau_wanted = delay[cfg.io.delay_periods];
-        let tau_applied = tau_wanted.zip_map(&cfg.io.torque_limit_nm, |tau, lim| tau.clamp(-lim, lim));
-        saturated = tau_applied != tau_wanted;
+        self.delay.rotate_right(1);
+        self.delay[0] = cmd.tau;
+        let tau_wanted = self.delay[io.delay_periods];
+        let tau_applied = tau_wanted.zip_map(&io.torque_limit_nm, |tau, lim| tau.clamp(-lim, lim));
+        self.saturated = tau_applied != tau_wanted;
         let (x, xd) = task_state(plant.ee_position(), plant.ee_velocity(), &q, &qd);
         let e = desired.x - x;
         let rec = Record {
@@ -355,47 +401,79 @@ pub fn run<const N: usize>(
             e_norm: e.norm(),
             cmd,
         };
+        emit_all(sinks, &mut self.sink_error, |s| s.record(&rec));
         if let Some(why) = divergence(&q, &qd, &cmd, controller.max_abs_weight()) {
-            emit!(record(&rec));
-            emit!(event(t, "diverged", &why));
-            diverged = Some(why);
-            break;
+            emit_all(sinks, &mut self.sink_error, |s| s.event(t, "diverged", &why));
+            return Step::Diverged(why);
         }
-        metrics.add(t, rec.e_norm, cmd.v.norm(), cmd.phi.norm(), tau_applied.amax());
-        emit!(record(&rec));
-        if sink_error.is_some() {
-            break;
-        }
+        self.metrics.add(t, rec.e_norm, cmd.v.norm(), cmd.phi.norm(), tau_applied.amax());
 
         plant.set_torque(&tau_applied);
-        for _ in 0..sub {
-            if let Some(end) = pulse_end
+        let dt = self.cfg.timing.physics_dt_s;
+        for _ in 0..self.cfg.timing.steps_per_control() {
+            if let Some(end) = self.pulse_end
                 && plant.time_s() >= end - 0.5 * dt
             {
                 plant.set_external_force(Vector2::zeros());
-                pulse_end = None;
+                self.pulse_end = None;
             }
             plant.step(dt);
-            steps += 1;
+            self.steps += 1;
         }
+        self.k += 1;
+        Step::Continue
     }
 
-    let wall = started.elapsed().as_secs_f64();
-    let summary = metrics.summary(
-        &cfg.name,
-        controller.scheme().name(),
-        diverged.is_some(),
-        steps,
-        wall,
-    );
-    emit!(finish(&summary));
-    if let Some(e) = sink_error {
+    /// The summary so far.
+    pub fn summary(&self, scheme: &str, diverged: bool, wall_s: f64) -> Summary {
+        self.metrics.summary(&self.cfg.name, scheme, diverged, self.steps, wall_s)
+    }
+}
+
+/// Run `controller` on `plant` along `traj` to the end; every record goes to every sink.
+///
+/// `stop`, when set from outside (a Ctrl-C handler), ends the run at the next control instant; the
+/// sinks still get their `finish`. Sink errors end the run and are returned after `finish`.
+pub fn run<const N: usize>(
+    plant: &mut dyn Plant<N>,
+    controller: &mut dyn Controller<N>,
+    traj: &dyn Trajectory<N>,
+    cfg: &RunConfig<N>,
+    sinks: &mut [&mut dyn Sink<N>],
+    stop: Option<&AtomicBool>,
+) -> anyhow::Result<Outcome> {
+    let started = std::time::Instant::now();
+    let mut runner = Runner::new(cfg);
+    let mut interrupted = false;
+    let mut divergence = None;
+    loop {
+        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            interrupted = true;
+            let t = runner.time_s();
+            emit_all(sinks, &mut runner.sink_error, |s| {
+                s.event(t, "interrupted", "stopped from outside before the end of the run")
+            });
+            break;
+        }
+        match runner.step(plant, controller, traj, sinks) {
+            Step::Continue if runner.sink_error.is_none() => {}
+            Step::Continue | Step::Done => break,
+            Step::Diverged(why) => {
+                divergence = Some(why);
+                break;
+            }
+        }
+    }
+    let summary = runner.summary(controller.scheme().name(), divergence.is_some(), started.elapsed().as_secs_f64());
+    let mut err = runner.sink_error.take();
+    emit_all(sinks, &mut err, |s| s.finish(&summary));
+    if let Some(e) = err {
         return Err(e);
     }
     Ok(Outcome {
         summary,
         interrupted,
-        divergence: diverged,
+        divergence,
     })
 }
 
