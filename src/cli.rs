@@ -142,6 +142,21 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Measure steps per second on this machine: plants, loops, logging, sweeps, memory.
+    Bench {
+        /// Wall-clock budget, in s.
+        #[arg(long, default_value_t = 20.0)]
+        seconds: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// (internal) A logged run of this many simulated seconds at 1 kHz; prints peak RSS in MB.
+    #[command(hide = true)]
+    BenchRss {
+        /// Simulated seconds.
+        seconds: f64,
+    },
     /// Run the robustness suite for every controller and print the matrix.
     Robustness {
         /// Folder of robustness scenarios.
@@ -410,6 +425,34 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 print!("{}", crate::sweep::table(&out));
             }
         }
+        Command::Bench { seconds, json } => {
+            if !(seconds > 0.0) {
+                return Err(CliError::Input("bench: expected --seconds > 0".into()));
+            }
+            let dir = std::env::temp_dir().join(format!("armlab-bench-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).map_err(|e| CliError::Run(e.into()))?;
+            let sc = crate::bench::scenario(60.0);
+            let path = dir.join("bench.mcap");
+            let mut make = || -> Box<dyn crate::sim::Sink<{ crate::scenario::LINKS }>> {
+                Box::new(crate::log::McapSink::create(&path, &sc, Scheme::U, 1).expect("a temporary MCAP file can be created"))
+            };
+            let mut report = crate::bench::run(seconds, &mut make);
+            report.peak_rss_mb_short = child_rss(5.0);
+            report.peak_rss_mb_long = child_rss(50.0);
+            let _ = std::fs::remove_dir_all(&dir);
+            if json {
+                print_json(&report);
+            } else {
+                print!("{report}");
+            }
+        }
+        Command::BenchRss { seconds } => {
+            let sc = crate::bench::scenario(seconds);
+            let path = std::env::temp_dir().join(format!("armlab-rss-{}.mcap", std::process::id()));
+            run_one(&sc, Scheme::U, Some(&path), 1)?;
+            let _ = std::fs::remove_file(&path);
+            println!("{}", peak_rss_mb().unwrap_or(f64::NAN));
+        }
         Command::Robustness { dir, json } => {
             let scenarios = load_suite(&dir)?;
             let rows = experiment::robustness(&scenarios);
@@ -421,6 +464,24 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         }
     }
     Ok(())
+}
+
+/// This process's peak resident set size (VmHWM), in MB, where /proc tells it.
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+/// Peak RSS of a child `armlab bench-rss` making a logged run of `seconds`, in MB.
+fn child_rss(seconds: f64) -> Option<f64> {
+    let exe = std::env::current_exe().ok()?;
+    let out = std::process::Command::new(exe)
+        .args(["bench-rss", &format!("{seconds}")])
+        .output()
+        .ok()?;
+    String::from_utf8_lossy(&out.stdout).trim().parse().ok()
 }
 
 /// Every scenario file in a folder, sorted by name.

@@ -5,6 +5,7 @@
 //! Mertzios ("Neural network schemes in Cartesian space control of robot manipulators").
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod cli;
 pub mod control;
 pub mod experiment;

@@ -1,0 +1,96 @@
+//! criterion benchmarks: the model, the plants, the network, the controllers and the closed loop.
+//!
+//! Run with `cargo bench`. Compare items within one run (ratios), not across machines.
+
+use armlab::control::{Controller, Scheme, Sensed};
+use armlab::log::McapSink;
+use armlab::model::{Singularity, VecN, paper_arm};
+use armlab::nn::{Activation, Mlp};
+use armlab::plant::{AnalyticArm, ArmSpec, Plant, RapierArm, RapierSettings};
+use armlab::scenario::LINKS;
+use armlab::sim::{Runner, Sink, Step};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+
+fn model(c: &mut Criterion) {
+    let arm = paper_arm();
+    let q = VecN::<2>::new(0.5, 0.6);
+    let qd = VecN::<2>::new(0.1, -0.2);
+    let sing = Singularity::default();
+    c.bench_function("model/mass_matrix+bias+jacobian", |b| {
+        b.iter(|| (arm.mass_matrix(black_box(&q)), arm.bias(black_box(&q), &qd), arm.jacobian(&q)))
+    });
+    c.bench_function("model/cartesian (eq. 4)", |b| b.iter(|| arm.cartesian(black_box(&q), &qd, &sing)));
+}
+
+fn plants(c: &mut Criterion) {
+    let spec = ArmSpec::new(paper_arm(), VecN::<2>::new(0.0, 1.2));
+    let hold = paper_arm().bias(&spec.q0, &VecN::zeros());
+    let mut rk4 = AnalyticArm::new(spec).unwrap();
+    rk4.set_torque(&hold);
+    c.bench_function("plant/rk4 step", |b| b.iter(|| rk4.step(1e-3)));
+    for substeps in [4, 1] {
+        let mut r = RapierArm::new(spec, RapierSettings { substeps, pgs_iterations: 1 });
+        r.set_torque(&hold);
+        c.bench_function(&format!("plant/rapier step, {substeps} substeps"), |b| b.iter(|| r.step(1e-3)));
+    }
+}
+
+fn network(c: &mut Criterion) {
+    let mut net = Mlp::new(&[6, 8, 2], Activation::Sigmoid, 1);
+    let x = [1.4, 1.3, 0.1, -0.2, 0.3, 0.1];
+    c.bench_function("nn/forward+backward+update 6-8-2", |b| {
+        b.iter(|| {
+            let phi = net.forward(black_box(&x));
+            let g = [phi[0] - 0.1, phi[1] + 0.2];
+            net.backward(&g);
+            net.update(0.01, 0.9);
+        })
+    });
+}
+
+fn controllers(c: &mut Criterion) {
+    let sc = armlab::bench::scenario(60.0);
+    let traj = sc.trajectory();
+    for scheme in Scheme::ALL {
+        let mut ctl = sc.controller(scheme);
+        let mut t = 0.0;
+        c.bench_function(&format!("controller/{scheme}"), |b| {
+            b.iter(|| {
+                t += 1e-3;
+                let s = Sensed { t_s: t, q: VecN::<2>::new(0.5 + 0.01 * t.sin(), 0.5), qd: VecN::<2>::new(0.1, 0.0), saturated: false };
+                black_box(ctl.control(&s, &traj.sample(t)))
+            })
+        });
+    }
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let sc = armlab::bench::scenario(1e6);
+    let traj = sc.trajectory();
+    let dir = std::env::temp_dir().join(format!("armlab-criterion-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for scheme in Scheme::ALL {
+        for logged in [false, true] {
+            if logged && scheme != Scheme::U && scheme != Scheme::Ct {
+                continue;
+            }
+            let mut plant = sc.rapier_plant();
+            let mut ctl = sc.controller(scheme);
+            let mut runner = Runner::new(&sc.run_config());
+            let mut sink = McapSink::create(&dir.join(format!("{scheme}.mcap")), &sc, scheme, 1).unwrap();
+            let name = format!("loop/{scheme}{}", if logged { " + MCAP" } else { "" });
+            c.bench_function(&name, |b| {
+                b.iter(|| {
+                    let sinks: &mut [&mut dyn Sink<LINKS>] = if logged { &mut [&mut sink] } else { &mut [] };
+                    assert_eq!(runner.step(&mut plant, &mut ctl, traj.as_ref(), sinks), Step::Continue);
+                })
+            });
+            let _ = sink.finish(&runner.summary(scheme.name(), false, 0.0));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(benches, model, plants, network, controllers, closed_loop);
+criterion_main!(benches);

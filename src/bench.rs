@@ -1,0 +1,206 @@
+//! `armlab bench`: what this machine does, as steps per second and ratios measured in one run.
+//!
+//! Setup: the paper scenario at 1 kHz control with a 1 ms physics step, so that every physics step
+//! includes a controller call (the hardest case for overhead). Each figure is the median of several
+//! repetitions, interleaved so that drift and noise hit every item alike.
+
+use crate::control::Scheme;
+use crate::experiment::summarize;
+use crate::model::VecN;
+use crate::plant::{AnalyticArm, Plant};
+use crate::scenario::{LINKS, PAPER_TOML, Scenario};
+use crate::sim::{Runner, Sink, Step};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// The benchmark's results; field names are stable (the `--json` output).
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    /// The RK4 analytic plant alone, physics steps per second.
+    pub rk4_plant_steps_per_s: f64,
+    /// The rapier plant alone (default 4 substeps), steps per second.
+    pub rapier_plant_steps_per_s: f64,
+    /// The closed loop at 1 kHz control, steps per second, by controller.
+    pub loop_steps_per_s: BTreeMap<String, f64>,
+    /// The closed loop (scheme u) with MCAP logging of every control instant, steps per second.
+    pub loop_logged_steps_per_s: f64,
+    /// Sweep throughput on one thread, cases per second.
+    pub sweep_cases_per_s_1_thread: f64,
+    /// Sweep throughput on all threads, cases per second.
+    pub sweep_cases_per_s_all_threads: f64,
+    /// Threads used for the all-threads figure.
+    pub threads: usize,
+    /// The lowest over the controllers of loop / rapier-alone steps per second (target ≥ 0.9).
+    pub loop_over_rapier: f64,
+    /// Logged / unlogged loop steps per second, for scheme u (target ≥ 0.75).
+    pub logged_over_loop: f64,
+    /// All-threads / one-thread sweep throughput (target ≥ 1.8 on 2 cores).
+    pub sweep_scaling: f64,
+    /// Peak RSS of a short logged run, in MB (filled in by the CLI, which measures a child).
+    pub peak_rss_mb_short: Option<f64>,
+    /// Peak RSS of a 10× longer logged run, in MB.
+    pub peak_rss_mb_long: Option<f64>,
+}
+
+/// The benchmark scenario: the paper's, at 1 kHz control and a 1 ms physics step.
+pub fn scenario(duration_s: f64) -> Scenario {
+    Scenario::parse(
+        PAPER_TOML,
+        "<built-in paper.toml>",
+        &[
+            "timing.control_period_s=0.001".into(),
+            "timing.physics_dt_s=0.001".into(),
+            format!("timing.duration_s={duration_s:?}"),
+        ],
+    )
+    .expect("the benchmark scenario is valid")
+}
+
+/// Steps per second of `f`, which performs `chunk` steps per call, over about `budget_s`.
+fn rate(budget_s: f64, chunk: u64, mut f: impl FnMut()) -> f64 {
+    let start = Instant::now();
+    let mut steps = 0;
+    while steps == 0 || start.elapsed().as_secs_f64() < budget_s {
+        f();
+        steps += chunk;
+    }
+    steps as f64 / start.elapsed().as_secs_f64()
+}
+
+/// Plant steps per second: `plant` stepped at 1 ms under the torque that holds the start pose.
+fn plant_rate(budget_s: f64, sc: &Scenario, rapier: bool) -> f64 {
+    let hold = sc.true_arm().bias(&VecN::from(sc.arm.q0_rad), &VecN::zeros());
+    let mut plant: Box<dyn Plant<LINKS>> = if rapier {
+        Box::new(sc.rapier_plant())
+    } else {
+        Box::new(AnalyticArm::new(sc.arm_spec()).expect("the paper arm has no Coulomb friction"))
+    };
+    plant.set_torque(&hold);
+    rate(budget_s, 1000, || {
+        for _ in 0..1000 {
+            plant.step(1e-3);
+        }
+    })
+}
+
+/// Closed-loop steps per second for a scheme, restarting the run whenever it ends. Construction is
+/// outside the timed part: the run is long (60 s simulated) and only `step` calls are timed.
+pub fn loop_rate(budget_s: f64, sc: &Scenario, scheme: Scheme, sinks: &mut dyn FnMut() -> Vec<Box<dyn Sink<LINKS>>>) -> f64 {
+    let traj = sc.trajectory();
+    let cfg = sc.run_config();
+    let mut steps: u64 = 0;
+    let mut spent = 0.0;
+    while steps == 0 || spent < budget_s {
+        let mut plant = sc.rapier_plant();
+        let mut controller = sc.controller(scheme);
+        let mut runner = Runner::new(&cfg);
+        let mut owned = sinks();
+        let mut refs: Vec<&mut dyn Sink<LINKS>> = owned.iter_mut().map(|b| &mut **b as &mut dyn Sink<LINKS>).collect();
+        let start = Instant::now();
+        while spent + start.elapsed().as_secs_f64() < budget_s || runner.physics_steps() == 0 {
+            match runner.step(&mut plant, &mut controller, traj.as_ref(), &mut refs) {
+                Step::Continue => {}
+                _ => break,
+            }
+        }
+        let summary = runner.summary(scheme.name(), false, 0.0);
+        for s in refs.iter_mut() {
+            let _ = s.finish(&summary);
+        }
+        spent += start.elapsed().as_secs_f64();
+        steps += runner.physics_steps();
+    }
+    steps as f64 / spent
+}
+
+/// Cases per second of a fixed batch of short paper runs on `threads` threads.
+fn sweep_rate(threads: usize, cases: &[(Scenario, Scheme)]) -> f64 {
+    use rayon::prelude::*;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool");
+    let start = Instant::now();
+    pool.install(|| {
+        cases.par_iter().for_each(|(sc, s)| {
+            std::hint::black_box(summarize(sc, *s));
+        })
+    });
+    cases.len() as f64 / start.elapsed().as_secs_f64()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+}
+
+/// Run the benchmark in about `seconds` of wall time; `logged_sink` makes the MCAP sink for the
+/// logged-loop figure (a fresh one per run).
+pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) -> BenchReport {
+    let sc = scenario(60.0);
+    let reps = 5;
+    let threads = rayon::current_num_threads().max(1);
+    // 12 items per repetition: 2 plants, 6 loops, 1 logged loop, 2 sweeps (~3 budgets).
+    let budget = (seconds / (reps as f64 * 12.0)).max(0.02);
+    let short = scenario(2.0);
+    let batch: Vec<(Scenario, Scheme)> = (0..(4 * threads).max(4))
+        .map(|i| (short.clone(), Scheme::ALL[i % Scheme::ALL.len()]))
+        .collect();
+    let mut rk4 = Vec::new();
+    let mut rapier = Vec::new();
+    let mut loops: BTreeMap<Scheme, Vec<f64>> = BTreeMap::new();
+    let mut logged = Vec::new();
+    let mut sweep1 = Vec::new();
+    let mut sweep_all = Vec::new();
+    for _ in 0..reps {
+        rk4.push(plant_rate(budget, &sc, false));
+        rapier.push(plant_rate(budget, &sc, true));
+        for s in Scheme::ALL {
+            loops.entry(s).or_default().push(loop_rate(budget, &sc, s, &mut Vec::new));
+        }
+        logged.push(loop_rate(budget, &sc, Scheme::U, &mut || vec![logged_sink()]));
+        sweep1.push(sweep_rate(1, &batch));
+        sweep_all.push(sweep_rate(threads, &batch));
+    }
+    let rapier_med = median(rapier);
+    let loop_steps: BTreeMap<String, f64> = loops.into_iter().map(|(s, v)| (s.name().to_string(), median(v))).collect();
+    let worst_loop = loop_steps.values().cloned().fold(f64::INFINITY, f64::min);
+    let logged_med = median(logged);
+    let (s1, sa) = (median(sweep1), median(sweep_all));
+    BenchReport {
+        rk4_plant_steps_per_s: median(rk4),
+        rapier_plant_steps_per_s: rapier_med,
+        loop_over_rapier: worst_loop / rapier_med,
+        logged_over_loop: logged_med / loop_steps["u"],
+        loop_steps_per_s: loop_steps,
+        loop_logged_steps_per_s: logged_med,
+        sweep_cases_per_s_1_thread: s1,
+        sweep_cases_per_s_all_threads: sa,
+        threads,
+        sweep_scaling: sa / s1,
+        peak_rss_mb_short: None,
+        peak_rss_mb_long: None,
+    }
+}
+
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "paper scenario, 1 kHz control, 1 ms physics step, medians of 5 interleaved repetitions")?;
+        writeln!(f, "| what | steps/s | ratio |")?;
+        writeln!(f, "|---|---:|---:|")?;
+        writeln!(f, "| RK4 plant alone | {:.0} | {:.2}× rapier |", self.rk4_plant_steps_per_s, self.rk4_plant_steps_per_s / self.rapier_plant_steps_per_s)?;
+        writeln!(f, "| rapier plant alone | {:.0} | 1.00 |", self.rapier_plant_steps_per_s)?;
+        for (s, v) in &self.loop_steps_per_s {
+            writeln!(f, "| closed loop, {s} | {v:.0} | {:.3}× rapier |", v / self.rapier_plant_steps_per_s)?;
+        }
+        writeln!(f, "| closed loop u, MCAP every step | {:.0} | {:.3}× unlogged |", self.loop_logged_steps_per_s, self.logged_over_loop)?;
+        writeln!(f, "| sweep, 1 thread (cases/s) | {:.1} | |", self.sweep_cases_per_s_1_thread)?;
+        writeln!(f, "| sweep, {} threads (cases/s) | {:.1} | {:.2}× |", self.threads, self.sweep_cases_per_s_all_threads, self.sweep_scaling)?;
+        if let (Some(a), Some(b)) = (self.peak_rss_mb_short, self.peak_rss_mb_long) {
+            writeln!(f, "| peak RSS, logged run of 5 s / 50 s | {a:.1} MB / {b:.1} MB | +{:.1} MB |", b - a)?;
+        }
+        writeln!(f, "targets: loop ≥ 0.9× rapier (worst {:.3}), logged ≥ 0.75× loop ({:.3}), sweep ≥ 1.8× on 2 threads ({:.2})", self.loop_over_rapier, self.logged_over_loop, self.sweep_scaling)
+    }
+}
