@@ -142,6 +142,23 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Redraw the paper's Figs. 3–6 (and more) from runs of every controller, with a report.
+    Reproduce {
+        /// The scenario.
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+        /// Where to write the MCAPs, summary.json, report.md and the figures.
+        #[arg(long, default_value = "reproduce")]
+        out_dir: PathBuf,
+    },
+    /// Plot one log: desired and actual path, and the error against time.
+    Plot {
+        /// The MCAP file.
+        file: PathBuf,
+        /// Output image (.svg or .png); default: the log's name with .png.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Measure steps per second on this machine: plants, loops, logging, sweeps, memory.
     Bench {
         /// Wall-clock budget, in s.
@@ -162,6 +179,9 @@ pub enum Command {
         /// Folder of robustness scenarios.
         #[arg(long, default_value = "scenarios/robustness")]
         dir: PathBuf,
+        /// Override a key in every scenario of the suite: --set controller.nn.eta.u=0.1
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -425,6 +445,26 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 print!("{}", crate::sweep::table(&out));
             }
         }
+        Command::Reproduce { scenario, out_dir } => {
+            let sc = scenario.load()?;
+            std::fs::create_dir_all(&out_dir)
+                .map_err(|e| CliError::Run(anyhow::anyhow!("cannot create {}: {e}", out_dir.display())))?;
+            let dir = out_dir.clone();
+            let sc2 = sc.clone();
+            let mcap = move |s: Scheme| -> anyhow::Result<Vec<Box<dyn crate::sim::Sink<{ crate::scenario::LINKS }> + Send>>> {
+                let path = dir.join(format!("{}_{}.mcap", sc2.name, s));
+                Ok(vec![Box::new(crate::log::McapSink::create(&path, &sc2, s, 1)?)])
+            };
+            let rows = crate::figures::reproduce_with(&sc, &out_dir, &mcap)?;
+            print!("{}", report::summary_table(&rows));
+            println!("wrote {}", out_dir.join("report.md").display());
+        }
+        Command::Plot { file, out } => {
+            let out = out.unwrap_or_else(|| file.with_extension("png"));
+            crate::figures::plot_log(&file, &out)
+                .map_err(|e| CliError::Input(format!("{}: {e:#}", file.display())))?;
+            println!("wrote {}", out.display());
+        }
         Command::Bench { seconds, json } => {
             if !(seconds > 0.0) {
                 return Err(CliError::Input("bench: expected --seconds > 0".into()));
@@ -453,8 +493,8 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             let _ = std::fs::remove_file(&path);
             println!("{}", peak_rss_mb().unwrap_or(f64::NAN));
         }
-        Command::Robustness { dir, json } => {
-            let scenarios = load_suite(&dir)?;
+        Command::Robustness { dir, set, json } => {
+            let scenarios = load_suite(&dir, &set)?;
             let rows = experiment::robustness(&scenarios);
             if json {
                 print_json(&rows);
@@ -485,7 +525,7 @@ fn child_rss(seconds: f64) -> Option<f64> {
 }
 
 /// Every scenario file in a folder, sorted by name.
-pub fn load_suite(dir: &Path) -> Result<Vec<Scenario>, CliError> {
+pub fn load_suite(dir: &Path, overrides: &[String]) -> Result<Vec<Scenario>, CliError> {
     let entries = std::fs::read_dir(dir)
         .map_err(|e| CliError::Input(format!("{}: cannot read the suite folder: {e}", dir.display())))?;
     let mut files: Vec<PathBuf> = entries
@@ -496,5 +536,5 @@ pub fn load_suite(dir: &Path) -> Result<Vec<Scenario>, CliError> {
     if files.is_empty() {
         return Err(CliError::Input(format!("{}: no scenario files (*.toml)", dir.display())));
     }
-    files.iter().map(|f| Scenario::load(f, &[]).map_err(CliError::from)).collect()
+    files.iter().map(|f| Scenario::load(f, overrides).map_err(CliError::from)).collect()
 }

@@ -16,7 +16,10 @@ fn tmp_dir(tag: &str) -> PathBuf {
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos())
         .unwrap_or(0);
-    let dir = std::env::temp_dir().join(format!("armlab-figures-{tag}-{}-{nanos}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "armlab-figures-{tag}-{}-{nanos}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -32,7 +35,9 @@ fn short_paper() -> Scenario {
 fn check_png(path: &Path, min: (u32, u32)) -> (u32, u32, Vec<[u8; 3]>) {
     let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let decoder = png::Decoder::new(std::io::BufReader::new(file));
-    let mut reader = decoder.read_info().unwrap_or_else(|e| panic!("{}: not a PNG: {e}", path.display()));
+    let mut reader = decoder
+        .read_info()
+        .unwrap_or_else(|e| panic!("{}: not a PNG: {e}", path.display()));
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
     assert_eq!(info.bit_depth, png::BitDepth::Eight, "{}", path.display());
@@ -42,17 +47,34 @@ fn check_png(path: &Path, min: (u32, u32)) -> (u32, u32, Vec<[u8; 3]>) {
         other => panic!("{}: unexpected colour type {other:?}", path.display()),
     };
     let (w, h) = (info.width, info.height);
-    assert!(w >= min.0 && h >= min.1, "{}: {w}×{h} is smaller than {min:?}", path.display());
+    assert!(
+        w >= min.0 && h >= min.1,
+        "{}: {w}×{h} is smaller than {min:?}",
+        path.display()
+    );
     let px: Vec<[u8; 3]> = buf[..info.buffer_size()]
         .chunks_exact(channels)
         .map(|c| [c[0], c[1], c[2]])
         .collect();
     assert_eq!(px.len(), (w * h) as usize);
     let colours: HashSet<[u8; 3]> = px.iter().copied().collect();
-    assert!(colours.len() > 20, "{}: only {} distinct colours", path.display(), colours.len());
-    let ink = px.iter().filter(|p| p.iter().map(|&c| c as u32).sum::<u32>() < 3 * 200).count();
+    assert!(
+        colours.len() > 20,
+        "{}: only {} distinct colours",
+        path.display(),
+        colours.len()
+    );
+    let ink = px
+        .iter()
+        .filter(|p| p.iter().map(|&c| c as u32).sum::<u32>() < 3 * 200)
+        .count();
     let frac = ink as f64 / px.len() as f64;
-    assert!(frac > 0.005 && frac < 0.6, "{}: {:.2}% dark pixels", path.display(), frac * 100.0);
+    assert!(
+        frac > 0.005 && frac < 0.6,
+        "{}: {:.2}% dark pixels",
+        path.display(),
+        frac * 100.0
+    );
     (w, h, px)
 }
 
@@ -65,14 +87,32 @@ fn check_svg(path: &Path) {
         "{}: does not start as an SVG document",
         path.display()
     );
-    assert!(text.trim_end().ends_with("</svg>"), "{}: not closed", path.display());
-    assert!(text.contains("<polyline") || text.contains("<path"), "{}: no lines", path.display());
+    assert!(
+        text.trim_end().ends_with("</svg>"),
+        "{}: not closed",
+        path.display()
+    );
+    assert!(
+        text.contains("<polyline") || text.contains("<path"),
+        "{}: no lines",
+        path.display()
+    );
     assert!(text.contains("<text"), "{}: no text", path.display());
-    assert!(text.len() > 5_000, "{}: only {} bytes", path.display(), text.len());
+    assert!(
+        text.len() > 5_000,
+        "{}: only {} bytes",
+        path.display(),
+        text.len()
+    );
     // Crude well-formedness: every opened element is closed.
     let opens = text.matches('<').count();
     let closes = text.matches('>').count();
-    assert_eq!(opens, closes, "{}: unbalanced angle brackets", path.display());
+    assert_eq!(
+        opens,
+        closes,
+        "{}: unbalanced angle brackets",
+        path.display()
+    );
 }
 
 /// Rows of a PNG with any dark pixel, as a fraction of the band [y0, y1).
@@ -102,8 +142,16 @@ fn check_figures(figs: &[Figure]) {
         check_svg(&f.svg);
         let (w, _, px) = check_png(&f.png, (800, 500));
         // The title is text drawn with the embedded font: the top band must have ink in it.
-        assert!(ink_in_band(&px, w, 0, 45) >= 8, "{}: no title text drawn", f.png.display());
-        assert!(!f.caption.is_empty() && !f.verdict.is_empty(), "{}: empty caption or verdict", f.name);
+        assert!(
+            ink_in_band(&px, w, 0, 45) >= 8,
+            "{}: no title text drawn",
+            f.png.display()
+        );
+        assert!(
+            !f.caption.is_empty() && !f.verdict.is_empty(),
+            "{}: empty caption or verdict",
+            f.name
+        );
     }
 }
 
@@ -132,7 +180,15 @@ fn missing_runs_leave_their_figures_out() {
     let dir = tmp_dir("ct-only");
     let figs = figures::paper_figures(&sc, &runs, &dir).unwrap();
     let names: Vec<&str> = figs.iter().map(|f| f.name.as_str()).collect();
-    assert_eq!(names, ["fig3_desired_path", "fig4_ct", "extra_error_norm", "extra_arm"]);
+    assert_eq!(
+        names,
+        [
+            "fig3_desired_path",
+            "fig4_ct",
+            "extra_error_norm",
+            "extra_arm"
+        ]
+    );
     for f in &figs {
         check_svg(&f.svg);
         check_png(&f.png, (800, 500));
@@ -146,10 +202,14 @@ fn reproduce_writes_summary_figures_and_report() {
     let dir = tmp_dir("reproduce");
     let summaries = figures::reproduce(&sc, &dir).unwrap();
     assert_eq!(
-        summaries.iter().map(|s| s.scheme.as_str()).collect::<Vec<_>>(),
+        summaries
+            .iter()
+            .map(|s| s.scheme.as_str())
+            .collect::<Vec<_>>(),
         Scheme::ALL.map(|s| s.name())
     );
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(json.as_array().unwrap().len(), Scheme::ALL.len());
     assert_eq!(json[0]["scheme"], "ct");
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
@@ -162,7 +222,11 @@ fn reproduce_writes_summary_figures_and_report() {
     }
     // Every figure has a verdict line, and the claims section decided each claim.
     assert_eq!(md.matches("**Against the paper:**").count(), EXPECTED.len());
-    assert!(md.matches("**Agrees**").count() + md.matches("**Disagrees**").count() == 4, "{md}");
+    let decided = ["**Agrees**", "**Disagrees**", "**Inconclusive**"]
+        .iter()
+        .map(|w| md.matches(w).count())
+        .sum::<usize>();
+    assert_eq!(decided, 4, "{md}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -179,8 +243,18 @@ fn write_mcap(path: &Path, with_topic: bool) {
             "e_norm": {"type": ["number", "null"]}
         }
     });
-    let sid = w.add_schema("armlab.Cartesian", "jsonschema", schema.to_string().as_bytes()).unwrap();
-    let topic = if with_topic { "/arm/cartesian" } else { "/other" };
+    let sid = w
+        .add_schema(
+            "armlab.Cartesian",
+            "jsonschema",
+            schema.to_string().as_bytes(),
+        )
+        .unwrap();
+    let topic = if with_topic {
+        "/arm/cartesian"
+    } else {
+        "/other"
+    };
     let ch = w.add_channel(sid, topic, "json", &BTreeMap::new()).unwrap();
     for k in 0..400u32 {
         let t = k as f64 * 0.01;
@@ -191,7 +265,12 @@ fn write_mcap(path: &Path, with_topic: bool) {
         let msg = serde_json::json!({"t": t, "x": x, "x_des": des, "e_norm": if k == 7 { serde_json::Value::Null } else { e.into() }});
         let ns = (t * 1e9).round() as u64;
         w.write_to_known_channel(
-            &mcap::records::MessageHeader { channel_id: ch, sequence: k, log_time: ns, publish_time: ns },
+            &mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: k,
+                log_time: ns,
+                publish_time: ns,
+            },
             msg.to_string().as_bytes(),
         )
         .unwrap();
@@ -217,6 +296,91 @@ fn plot_log_draws_an_mcap_file_as_svg_or_png() {
     let e = figures::plot_log(&other, &dir.join("other.png")).unwrap_err();
     assert!(format!("{e:#}").contains("/arm/cartesian"), "{e:#}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn foxglove_layout_shows_the_arm_and_the_signals() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("foxglove/armlab_layout.json");
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    for key in [
+        "configById",
+        "layout",
+        "globalVariables",
+        "userNodes",
+        "playbackConfig",
+    ] {
+        assert!(d.get(key).is_some(), "layout has no `{key}`");
+    }
+    // Every leaf of the split tree is a configured panel, and every panel is placed.
+    fn leaves(n: &serde_json::Value, out: &mut Vec<String>) {
+        match n {
+            serde_json::Value::String(s) => out.push(s.clone()),
+            serde_json::Value::Object(o) => {
+                assert!(matches!(o["direction"].as_str(), Some("row" | "column")));
+                assert!(
+                    o["splitPercentage"]
+                        .as_f64()
+                        .is_some_and(|p| p > 0.0 && p < 100.0)
+                );
+                leaves(&o["first"], out);
+                leaves(&o["second"], out);
+            }
+            other => panic!("bad layout node {other}"),
+        }
+    }
+    let mut placed = Vec::new();
+    leaves(&d["layout"], &mut placed);
+    let cfg = d["configById"].as_object().unwrap();
+    let mut ids: Vec<String> = cfg.keys().cloned().collect();
+    placed.sort();
+    ids.sort();
+    assert_eq!(placed, ids);
+    let three_d = cfg
+        .iter()
+        .find(|(k, _)| k.starts_with("3D!"))
+        .expect("a 3D panel")
+        .1;
+    assert_eq!(three_d["followTf"], "world");
+    for topic in [armlab::log::topics::TF, armlab::log::topics::SCENE] {
+        assert_eq!(
+            three_d["topics"][topic]["visible"], true,
+            "{topic} not shown in 3D"
+        );
+    }
+    for frame in ["world", "link1", "link2", "ee"] {
+        assert!(
+            three_d["transforms"]
+                .get(format!("frame:{frame}"))
+                .is_some(),
+            "frame {frame}"
+        );
+    }
+    let plotted: Vec<&str> = cfg
+        .iter()
+        .filter(|(k, _)| k.starts_with("Plot!"))
+        .flat_map(|(_, v)| {
+            v["paths"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["value"].as_str().unwrap())
+        })
+        .collect();
+    let c = armlab::log::topics::CARTESIAN;
+    let k = armlab::log::topics::CONTROLLER;
+    for want in [
+        format!("{c}.e_norm"),
+        format!("{k}.v[0]"),
+        format!("{k}.v[1]"),
+        format!("{k}.phi[0]"),
+        format!("{k}.phi[1]"),
+    ] {
+        assert!(
+            plotted.contains(&want.as_str()),
+            "{want} is not plotted: {plotted:?}"
+        );
+    }
 }
 
 /// Regenerate `docs/figures/` for the full built-in paper scenario (run on demand).
