@@ -18,9 +18,17 @@ fn model(c: &mut Criterion) {
     let qd = VecN::<2>::new(0.1, -0.2);
     let sing = Singularity::default();
     c.bench_function("model/mass_matrix+bias+jacobian", |b| {
-        b.iter(|| (arm.mass_matrix(black_box(&q)), arm.bias(black_box(&q), &qd), arm.jacobian(&q)))
+        b.iter(|| {
+            (
+                arm.mass_matrix(black_box(&q)),
+                arm.bias(black_box(&q), &qd),
+                arm.jacobian(&q),
+            )
+        })
     });
-    c.bench_function("model/cartesian (eq. 4)", |b| b.iter(|| arm.cartesian(black_box(&q), &qd, &sing)));
+    c.bench_function("model/cartesian (eq. 4)", |b| {
+        b.iter(|| arm.cartesian(black_box(&q), &qd, &sing))
+    });
 }
 
 fn plants(c: &mut Criterion) {
@@ -30,9 +38,17 @@ fn plants(c: &mut Criterion) {
     rk4.set_torque(&hold);
     c.bench_function("plant/rk4 step", |b| b.iter(|| rk4.step(1e-3)));
     for substeps in [4, 1] {
-        let mut r = RapierArm::new(spec, RapierSettings { substeps, pgs_iterations: 1 });
+        let mut r = RapierArm::new(
+            spec,
+            RapierSettings {
+                substeps,
+                pgs_iterations: 1,
+            },
+        );
         r.set_torque(&hold);
-        c.bench_function(&format!("plant/rapier step, {substeps} substeps"), |b| b.iter(|| r.step(1e-3)));
+        c.bench_function(&format!("plant/rapier step, {substeps} substeps"), |b| {
+            b.iter(|| r.step(1e-3))
+        });
     }
 }
 
@@ -58,7 +74,12 @@ fn controllers(c: &mut Criterion) {
         c.bench_function(&format!("controller/{scheme}"), |b| {
             b.iter(|| {
                 t += 1e-3;
-                let s = Sensed { t_s: t, q: VecN::<2>::new(0.5 + 0.01 * t.sin(), 0.5), qd: VecN::<2>::new(0.1, 0.0), saturated: false };
+                let s = Sensed {
+                    t_s: t,
+                    q: VecN::<2>::new(0.5 + 0.01 * t.sin(), 0.5),
+                    qd: VecN::<2>::new(0.1, 0.0),
+                    saturated: false,
+                };
                 black_box(ctl.control(&s, &traj.sample(t)))
             })
         });
@@ -78,12 +99,17 @@ fn closed_loop(c: &mut Criterion) {
             let mut plant = sc.rapier_plant();
             let mut ctl = sc.controller(scheme);
             let mut runner = Runner::new(&sc.run_config());
-            let mut sink = McapSink::create(&dir.join(format!("{scheme}.mcap")), &sc, scheme, 1).unwrap();
+            let mut sink =
+                McapSink::create(&dir.join(format!("{scheme}.mcap")), &sc, scheme, 1).unwrap();
             let name = format!("loop/{scheme}{}", if logged { " + MCAP" } else { "" });
             c.bench_function(&name, |b| {
                 b.iter(|| {
-                    let sinks: &mut [&mut dyn Sink<LINKS>] = if logged { &mut [&mut sink] } else { &mut [] };
-                    assert_eq!(runner.step(&mut plant, &mut ctl, traj.as_ref(), sinks), Step::Continue);
+                    let sinks: &mut [&mut dyn Sink<LINKS>] =
+                        if logged { &mut [&mut sink] } else { &mut [] };
+                    assert_eq!(
+                        runner.step(&mut plant, &mut ctl, traj.as_ref(), sinks),
+                        Step::Continue
+                    );
                 })
             });
             let _ = sink.finish(&runner.summary(scheme.name(), false, 0.0));

@@ -70,7 +70,9 @@ fn rate(budget_s: f64, chunk: u64, mut f: impl FnMut()) -> f64 {
 
 /// Plant steps per second: `plant` stepped at 1 ms under the torque that holds the start pose.
 fn plant_rate(budget_s: f64, sc: &Scenario, rapier: bool) -> f64 {
-    let hold = sc.true_arm().bias(&VecN::from(sc.arm.q0_rad), &VecN::zeros());
+    let hold = sc
+        .true_arm()
+        .bias(&VecN::from(sc.arm.q0_rad), &VecN::zeros());
     let mut plant: Box<dyn Plant<LINKS>> = if rapier {
         Box::new(sc.rapier_plant())
     } else {
@@ -86,7 +88,12 @@ fn plant_rate(budget_s: f64, sc: &Scenario, rapier: bool) -> f64 {
 
 /// Closed-loop steps per second for a scheme, restarting the run whenever it ends. Construction is
 /// outside the timed part: the run is long (60 s simulated) and only `step` calls are timed.
-pub fn loop_rate(budget_s: f64, sc: &Scenario, scheme: Scheme, sinks: &mut dyn FnMut() -> Vec<Box<dyn Sink<LINKS>>>) -> f64 {
+pub fn loop_rate(
+    budget_s: f64,
+    sc: &Scenario,
+    scheme: Scheme,
+    sinks: &mut dyn FnMut() -> Vec<Box<dyn Sink<LINKS>>>,
+) -> f64 {
     let traj = sc.trajectory();
     let cfg = sc.run_config();
     let mut steps: u64 = 0;
@@ -96,7 +103,10 @@ pub fn loop_rate(budget_s: f64, sc: &Scenario, scheme: Scheme, sinks: &mut dyn F
         let mut controller = sc.controller(scheme);
         let mut runner = Runner::new(&cfg);
         let mut owned = sinks();
-        let mut refs: Vec<&mut dyn Sink<LINKS>> = owned.iter_mut().map(|b| &mut **b as &mut dyn Sink<LINKS>).collect();
+        let mut refs: Vec<&mut dyn Sink<LINKS>> = owned
+            .iter_mut()
+            .map(|b| &mut **b as &mut dyn Sink<LINKS>)
+            .collect();
         let start = Instant::now();
         while spent + start.elapsed().as_secs_f64() < budget_s || runner.physics_steps() == 0 {
             match runner.step(&mut plant, &mut controller, traj.as_ref(), &mut refs) {
@@ -133,7 +143,11 @@ fn sweep_rate(threads: usize, cases: &[(Scenario, Scheme)]) -> f64 {
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
 }
 
 /// Run the benchmark in about `seconds` of wall time; `logged_sink` makes the MCAP sink for the
@@ -158,14 +172,22 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
         rk4.push(plant_rate(budget, &sc, false));
         rapier.push(plant_rate(budget, &sc, true));
         for s in Scheme::ALL {
-            loops.entry(s).or_default().push(loop_rate(budget, &sc, s, &mut Vec::new));
+            loops
+                .entry(s)
+                .or_default()
+                .push(loop_rate(budget, &sc, s, &mut Vec::new));
         }
-        logged.push(loop_rate(budget, &sc, Scheme::U, &mut || vec![logged_sink()]));
+        logged.push(loop_rate(budget, &sc, Scheme::U, &mut || {
+            vec![logged_sink()]
+        }));
         sweep1.push(sweep_rate(1, &batch));
         sweep_all.push(sweep_rate(threads, &batch));
     }
     let rapier_med = median(rapier);
-    let loop_steps: BTreeMap<String, f64> = loops.into_iter().map(|(s, v)| (s.name().to_string(), median(v))).collect();
+    let loop_steps: BTreeMap<String, f64> = loops
+        .into_iter()
+        .map(|(s, v)| (s.name().to_string(), median(v)))
+        .collect();
     let worst_loop = loop_steps.values().cloned().fold(f64::INFINITY, f64::min);
     let logged_med = median(logged);
     let (s1, sa) = (median(sweep1), median(sweep_all));
@@ -187,20 +209,56 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
 
 impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "paper scenario, 1 kHz control, 1 ms physics step, medians of 5 interleaved repetitions")?;
+        writeln!(
+            f,
+            "paper scenario, 1 kHz control, 1 ms physics step, medians of 5 interleaved repetitions"
+        )?;
         writeln!(f, "| what | steps/s | ratio |")?;
         writeln!(f, "|---|---:|---:|")?;
-        writeln!(f, "| RK4 plant alone | {:.0} | {:.2}× rapier |", self.rk4_plant_steps_per_s, self.rk4_plant_steps_per_s / self.rapier_plant_steps_per_s)?;
-        writeln!(f, "| rapier plant alone | {:.0} | 1.00 |", self.rapier_plant_steps_per_s)?;
+        writeln!(
+            f,
+            "| RK4 plant alone | {:.0} | {:.2}× rapier |",
+            self.rk4_plant_steps_per_s,
+            self.rk4_plant_steps_per_s / self.rapier_plant_steps_per_s
+        )?;
+        writeln!(
+            f,
+            "| rapier plant alone | {:.0} | 1.00 |",
+            self.rapier_plant_steps_per_s
+        )?;
         for (s, v) in &self.loop_steps_per_s {
-            writeln!(f, "| closed loop, {s} | {v:.0} | {:.3}× rapier |", v / self.rapier_plant_steps_per_s)?;
+            writeln!(
+                f,
+                "| closed loop, {s} | {v:.0} | {:.3}× rapier |",
+                v / self.rapier_plant_steps_per_s
+            )?;
         }
-        writeln!(f, "| closed loop u, MCAP every step | {:.0} | {:.3}× unlogged |", self.loop_logged_steps_per_s, self.logged_over_loop)?;
-        writeln!(f, "| sweep, 1 thread (cases/s) | {:.1} | |", self.sweep_cases_per_s_1_thread)?;
-        writeln!(f, "| sweep, {} threads (cases/s) | {:.1} | {:.2}× |", self.threads, self.sweep_cases_per_s_all_threads, self.sweep_scaling)?;
+        writeln!(
+            f,
+            "| closed loop u, MCAP every step | {:.0} | {:.3}× unlogged |",
+            self.loop_logged_steps_per_s, self.logged_over_loop
+        )?;
+        writeln!(
+            f,
+            "| sweep, 1 thread (cases/s) | {:.1} | |",
+            self.sweep_cases_per_s_1_thread
+        )?;
+        writeln!(
+            f,
+            "| sweep, {} threads (cases/s) | {:.1} | {:.2}× |",
+            self.threads, self.sweep_cases_per_s_all_threads, self.sweep_scaling
+        )?;
         if let (Some(a), Some(b)) = (self.peak_rss_mb_short, self.peak_rss_mb_long) {
-            writeln!(f, "| peak RSS, logged run of 5 s / 50 s | {a:.1} MB / {b:.1} MB | +{:.1} MB |", b - a)?;
+            writeln!(
+                f,
+                "| peak RSS, logged run of 5 s / 50 s | {a:.1} MB / {b:.1} MB | +{:.1} MB |",
+                b - a
+            )?;
         }
-        writeln!(f, "targets: loop ≥ 0.9× rapier (worst {:.3}), logged ≥ 0.75× loop ({:.3}), sweep ≥ 1.8× on 2 threads ({:.2})", self.loop_over_rapier, self.logged_over_loop, self.sweep_scaling)
+        writeln!(
+            f,
+            "targets: loop ≥ 0.9× rapier (worst {:.3}), logged ≥ 0.75× loop ({:.3}), sweep ≥ 1.8× on 2 threads ({:.2})",
+            self.loop_over_rapier, self.logged_over_loop, self.sweep_scaling
+        )
     }
 }

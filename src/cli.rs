@@ -37,7 +37,11 @@ impl ScenarioArgs {
     pub fn load(&self) -> Result<Scenario, ScenarioError> {
         match &self.scenario {
             Some(p) => Scenario::load(p, &self.set),
-            None => Scenario::parse(crate::scenario::PAPER_TOML, "<built-in paper.toml>", &self.set),
+            None => Scenario::parse(
+                crate::scenario::PAPER_TOML,
+                "<built-in paper.toml>",
+                &self.set,
+            ),
         }
     }
 }
@@ -191,8 +195,12 @@ pub enum Command {
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let (i, n) = s.split_once('/').ok_or("expected i/n, e.g. 0/4")?;
     let (i, n): (usize, usize) = (
-        i.trim().parse().map_err(|_| "expected i/n with whole numbers")?,
-        n.trim().parse().map_err(|_| "expected i/n with whole numbers")?,
+        i.trim()
+            .parse()
+            .map_err(|_| "expected i/n with whole numbers")?,
+        n.trim()
+            .parse()
+            .map_err(|_| "expected i/n with whole numbers")?,
     );
     if n == 0 || i >= n {
         return Err(format!("expected 0 ≤ i < n, got {i}/{n}"));
@@ -207,8 +215,10 @@ fn progress_bar(len: u64, unit: &str) -> indicatif::ProgressBar {
     bar.set_length(len);
     if std::io::stderr().is_terminal() {
         bar.set_style(
-            indicatif::ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit} ({{eta}} left)"))
-                .expect("a valid template"),
+            indicatif::ProgressStyle::with_template(&format!(
+                "{{bar:40}} {{pos}}/{{len}} {unit} ({{eta}} left)"
+            ))
+            .expect("a valid template"),
         );
     }
     bar
@@ -230,9 +240,12 @@ struct ProgressSink {
 }
 
 impl crate::sim::Sink<{ crate::scenario::LINKS }> for ProgressSink {
-    fn record(&mut self, rec: &crate::sim::Record<{ crate::scenario::LINKS }>) -> anyhow::Result<()> {
+    fn record(
+        &mut self,
+        rec: &crate::sim::Record<{ crate::scenario::LINKS }>,
+    ) -> anyhow::Result<()> {
         self.count += 1;
-        if self.count % 64 == 0 {
+        if self.count.is_multiple_of(64) {
             reveal_after_a_second(&self.bar, self.started);
             self.bar.set_position((rec.t_s * 1e3) as u64);
         }
@@ -298,11 +311,19 @@ fn stop_flag() -> Arc<AtomicBool> {
 }
 
 fn print_json<T: serde::Serialize>(v: &T) {
-    println!("{}", serde_json::to_string_pretty(v).expect("summaries serialise"));
+    println!(
+        "{}",
+        serde_json::to_string_pretty(v).expect("summaries serialise")
+    );
 }
 
 /// Run one controller, logging to `out` if given.
-fn run_one(sc: &Scenario, scheme: Scheme, out: Option<&Path>, log_every: u64) -> Result<Summary, CliError> {
+fn run_one(
+    sc: &Scenario,
+    scheme: Scheme,
+    out: Option<&Path>,
+    log_every: u64,
+) -> Result<Summary, CliError> {
     let stop = stop_flag();
     let mut progress = ProgressSink {
         bar: progress_bar((sc.timing.duration_s * 1e3) as u64, "ms simulated"),
@@ -312,7 +333,9 @@ fn run_one(sc: &Scenario, scheme: Scheme, out: Option<&Path>, log_every: u64) ->
     let outcome = match out {
         Some(path) => {
             let mut sink = crate::log::McapSink::create(path, sc, scheme, log_every as usize)
-                .map_err(|e| CliError::Run(e.context(format!("cannot create {}", path.display()))))?;
+                .map_err(|e| {
+                    CliError::Run(e.context(format!("cannot create {}", path.display())))
+                })?;
             experiment::run_scenario(sc, scheme, &mut [&mut sink, &mut progress], Some(&stop))?
         }
         None => experiment::run_scenario(sc, scheme, &mut [&mut progress], Some(&stop))?,
@@ -321,7 +344,9 @@ fn run_one(sc: &Scenario, scheme: Scheme, out: Option<&Path>, log_every: u64) ->
         eprintln!("armlab: {} diverged at {}: {why}", scheme, sc.name);
     }
     if outcome.interrupted {
-        return Err(CliError::Run(anyhow::anyhow!("interrupted; the log was finalised")));
+        return Err(CliError::Run(anyhow::anyhow!(
+            "interrupted; the log was finalised"
+        )));
     }
     Ok(outcome.summary)
 }
@@ -329,12 +354,21 @@ fn run_one(sc: &Scenario, scheme: Scheme, out: Option<&Path>, log_every: u64) ->
 /// Carry out a parsed command line.
 pub fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        Command::Run { scenario, scheme, out, log_every, json } => {
+        Command::Run {
+            scenario,
+            scheme,
+            out,
+            log_every,
+            json,
+        } => {
             let sc = scenario.load()?;
             let scheme = scheme.unwrap_or(sc.controller.scheme);
             let summary = run_one(&sc, scheme, out.as_deref(), log_every)?;
             if json {
-                println!("{}", serde_json::to_string(&summary).expect("summaries serialise"));
+                println!(
+                    "{}",
+                    serde_json::to_string(&summary).expect("summaries serialise")
+                );
             } else {
                 print!("{}", report::summary_table(std::slice::from_ref(&summary)));
             }
@@ -342,12 +376,18 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 return Err(CliError::Run(anyhow::anyhow!("the run diverged")));
             }
         }
-        Command::Compare { scenario, out_dir, log_every, json } => {
+        Command::Compare {
+            scenario,
+            out_dir,
+            log_every,
+            json,
+        } => {
             let sc = scenario.load()?;
             let rows = match &out_dir {
                 Some(dir) => {
-                    std::fs::create_dir_all(dir)
-                        .map_err(|e| CliError::Run(anyhow::anyhow!("cannot create {}: {e}", dir.display())))?;
+                    std::fs::create_dir_all(dir).map_err(|e| {
+                        CliError::Run(anyhow::anyhow!("cannot create {}: {e}", dir.display()))
+                    })?;
                     use rayon::prelude::*;
                     Scheme::ALL
                         .par_iter()
@@ -366,10 +406,18 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 print!("{}", report::summary_table(&rows));
             }
         }
-        Command::EtaSweep { scenario, min, max, per_decade, json } => {
+        Command::EtaSweep {
+            scenario,
+            min,
+            max,
+            per_decade,
+            json,
+        } => {
             let sc = scenario.load()?;
             if !(min > 0.0 && max >= min && per_decade > 0) {
-                return Err(CliError::Input("eta-sweep: expected 0 < --min ≤ --max and --per-decade ≥ 1".into()));
+                return Err(CliError::Input(
+                    "eta-sweep: expected 0 < --min ≤ --max and --per-decade ≥ 1".into(),
+                ));
             }
             let grid = report::log_grid(min, max, per_decade);
             let points = experiment::eta_sweep(&sc, &grid);
@@ -400,7 +448,14 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 return Err(CliError::Input(bad.join("\n")));
             }
         }
-        Command::Sweep { file, threads, out_dir, mcap, shard, json } => {
+        Command::Sweep {
+            file,
+            threads,
+            out_dir,
+            mcap,
+            shard,
+            json,
+        } => {
             let sweep = crate::sweep::Sweep::load(&file)?;
             let (i, n) = shard.unwrap_or((0, 1));
             let count = sweep.cases.iter().filter(|(c, _)| c.index % n == i).count();
@@ -413,8 +468,9 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             let out = sweep.run(threads, i, n, &tick);
             bar.finish_and_clear();
             if let Some(dir) = &out_dir {
-                crate::sweep::write(&out, dir)
-                    .map_err(|e| CliError::Run(anyhow::anyhow!("cannot write to {}: {e}", dir.display())))?;
+                crate::sweep::write(&out, dir).map_err(|e| {
+                    CliError::Run(anyhow::anyhow!("cannot write to {}: {e}", dir.display()))
+                })?;
                 if mcap {
                     for (case, sc) in sweep.cases.iter().filter(|(c, _)| c.index % n == i) {
                         let path = dir.join(format!("case_{:05}_{}.mcap", case.index, case.scheme));
@@ -428,7 +484,11 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 print!("{}", crate::sweep::table(&out));
             }
         }
-        Command::SweepMerge { dirs, out_dir, json } => {
+        Command::SweepMerge {
+            dirs,
+            out_dir,
+            json,
+        } => {
             let parts = dirs
                 .iter()
                 .map(|d| crate::sweep::read(d))
@@ -436,8 +496,9 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 .map_err(CliError::Input)?;
             let out = crate::sweep::merge(parts).map_err(CliError::Input)?;
             if let Some(dir) = &out_dir {
-                crate::sweep::write(&out, dir)
-                    .map_err(|e| CliError::Run(anyhow::anyhow!("cannot write to {}: {e}", dir.display())))?;
+                crate::sweep::write(&out, dir).map_err(|e| {
+                    CliError::Run(anyhow::anyhow!("cannot write to {}: {e}", dir.display()))
+                })?;
             }
             if json {
                 print_json(&out);
@@ -447,13 +508,18 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         }
         Command::Reproduce { scenario, out_dir } => {
             let sc = scenario.load()?;
-            std::fs::create_dir_all(&out_dir)
-                .map_err(|e| CliError::Run(anyhow::anyhow!("cannot create {}: {e}", out_dir.display())))?;
+            std::fs::create_dir_all(&out_dir).map_err(|e| {
+                CliError::Run(anyhow::anyhow!("cannot create {}: {e}", out_dir.display()))
+            })?;
             let dir = out_dir.clone();
             let sc2 = sc.clone();
-            let mcap = move |s: Scheme| -> anyhow::Result<Vec<Box<dyn crate::sim::Sink<{ crate::scenario::LINKS }> + Send>>> {
+            let mcap = move |s: Scheme| -> anyhow::Result<
+                Vec<Box<dyn crate::sim::Sink<{ crate::scenario::LINKS }> + Send>>,
+            > {
                 let path = dir.join(format!("{}_{}.mcap", sc2.name, s));
-                Ok(vec![Box::new(crate::log::McapSink::create(&path, &sc2, s, 1)?)])
+                Ok(vec![Box::new(crate::log::McapSink::create(
+                    &path, &sc2, s, 1,
+                )?)])
             };
             let rows = crate::figures::reproduce_with(&sc, &out_dir, &mcap)?;
             print!("{}", report::summary_table(&rows));
@@ -474,7 +540,10 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             let sc = crate::bench::scenario(60.0);
             let path = dir.join("bench.mcap");
             let mut make = || -> Box<dyn crate::sim::Sink<{ crate::scenario::LINKS }>> {
-                Box::new(crate::log::McapSink::create(&path, &sc, Scheme::U, 1).expect("a temporary MCAP file can be created"))
+                Box::new(
+                    crate::log::McapSink::create(&path, &sc, Scheme::U, 1)
+                        .expect("a temporary MCAP file can be created"),
+                )
             };
             let mut report = crate::bench::run(seconds, &mut make);
             report.peak_rss_mb_short = child_rss(5.0);
@@ -526,15 +595,25 @@ fn child_rss(seconds: f64) -> Option<f64> {
 
 /// Every scenario file in a folder, sorted by name.
 pub fn load_suite(dir: &Path, overrides: &[String]) -> Result<Vec<Scenario>, CliError> {
-    let entries = std::fs::read_dir(dir)
-        .map_err(|e| CliError::Input(format!("{}: cannot read the suite folder: {e}", dir.display())))?;
+    let entries = std::fs::read_dir(dir).map_err(|e| {
+        CliError::Input(format!(
+            "{}: cannot read the suite folder: {e}",
+            dir.display()
+        ))
+    })?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(CliError::Input(format!("{}: no scenario files (*.toml)", dir.display())));
+        return Err(CliError::Input(format!(
+            "{}: no scenario files (*.toml)",
+            dir.display()
+        )));
     }
-    files.iter().map(|f| Scenario::load(f, overrides).map_err(CliError::from)).collect()
+    files
+        .iter()
+        .map(|f| Scenario::load(f, overrides).map_err(CliError::from))
+        .collect()
 }

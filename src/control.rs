@@ -89,7 +89,12 @@ impl Scheme {
     /// - scheme 2: G = D̂*⁻¹ (eq. 14);
     /// - scheme 3: G = I (eq. 17);
     /// - scheme 4: G = K'_P, the paper's 0.01 K_P in place of K_P (eq. 20 and §6).
-    fn gradient_factor<const N: usize>(self, cart: &Cartesian<N>, d_star_inv: &MatN<N>, kp_train: &MatN<N>) -> MatN<N> {
+    fn gradient_factor<const N: usize>(
+        self,
+        cart: &Cartesian<N>,
+        d_star_inv: &MatN<N>,
+        kp_train: &MatN<N>,
+    ) -> MatN<N> {
         match self {
             Scheme::Tau => d_star_inv * cart.j_inv.transpose(),
             Scheme::Force => *d_star_inv,
@@ -274,7 +279,13 @@ impl<const N: usize> Compensator<N> {
     }
 
     /// Train on v (which measures the previous Φ), then produce Φ for this instant.
-    fn step(&mut self, v: Option<&VecN<N>>, g_now: MatN<N>, des: &Desired<N>, saturated: bool) -> VecN<N> {
+    fn step(
+        &mut self,
+        v: Option<&VecN<N>>,
+        g_now: MatN<N>,
+        des: &Desired<N>,
+        saturated: bool,
+    ) -> VecN<N> {
         let first = self.prev_g.is_none();
         if first {
             self.history = [des.x, des.x];
@@ -326,7 +337,10 @@ impl<const N: usize> CartesianController<N> {
         nn: Option<NnConfig>,
     ) -> Self {
         let nn = if scheme.has_nn() {
-            Some(Compensator::new(nn.expect("an NN scheme needs an NN config"), &gains.kp))
+            Some(Compensator::new(
+                nn.expect("an NN scheme needs an NN config"),
+                &gains.kp,
+            ))
         } else {
             None
         };
@@ -359,7 +373,9 @@ impl<const N: usize> Controller<N> for CartesianController<N> {
         let phi = match &mut self.nn {
             Some(nn) => {
                 let d_star_inv = inverse(&cart.d_star).unwrap_or_else(MatN::zeros);
-                let g = self.scheme.gradient_factor(&cart, &d_star_inv, &nn.kp_train);
+                let g = self
+                    .scheme
+                    .gradient_factor(&cart, &d_star_inv, &nn.kp_train);
                 nn.step(v.as_ref(), g, des, s.saturated)
             }
             None => VecN::zeros(),
@@ -455,7 +471,11 @@ mod tests {
             let g = scheme.gradient_factor(&cart, &d_star_inv, &kp);
             // v = U − Ẍ on this model, so δv = −(Ẍ(δ) − Ẍ(0)).
             let dv = -(accel(&delta, scheme) - accel(&VecN::zeros(), scheme));
-            assert!((dv + g * delta).norm() < 1e-10, "{scheme}: {dv} vs {}", -(g * delta));
+            assert!(
+                (dv + g * delta).norm() < 1e-10,
+                "{scheme}: {dv} vs {}",
+                -(g * delta)
+            );
         }
     }
 }

@@ -17,7 +17,14 @@ pub fn run_scenario(
     let mut plant = sc.rapier_plant();
     let mut controller = sc.controller(scheme);
     let traj = sc.trajectory();
-    run(&mut plant, &mut controller, traj.as_ref(), &sc.run_config(), sinks, stop)
+    run(
+        &mut plant,
+        &mut controller,
+        traj.as_ref(),
+        &sc.run_config(),
+        sinks,
+        stop,
+    )
 }
 
 /// The summary of one run without sinks.
@@ -70,8 +77,14 @@ pub fn best_eta(points: &[EtaPoint]) -> Vec<(Scheme, f64, f64)> {
         .filter_map(|&s| {
             points
                 .iter()
-                .filter(|p| p.scheme == s && !p.summary.diverged && p.summary.rms_error_late_m.is_finite())
-                .min_by(|a, b| a.summary.rms_error_late_m.total_cmp(&b.summary.rms_error_late_m))
+                .filter(|p| {
+                    p.scheme == s && !p.summary.diverged && p.summary.rms_error_late_m.is_finite()
+                })
+                .min_by(|a, b| {
+                    a.summary
+                        .rms_error_late_m
+                        .total_cmp(&b.summary.rms_error_late_m)
+                })
                 .map(|p| (s, p.eta, p.summary.rms_error_late_m))
         })
         .collect()

@@ -4,6 +4,10 @@
 //! analytic [`model`] with wrong parameters, plus one of the four NN schemes of Boutalis, Moise and
 //! Mertzios ("Neural network schemes in Cartesian space control of robot manipulators").
 #![warn(missing_docs)]
+// Validation writes `!(x > 0.0)` on purpose: unlike `x <= 0.0`, it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Numerical loops index several arrays by joint or unit number; iterators would hide the maths.
+#![allow(clippy::needless_range_loop)]
 
 pub mod bench;
 pub mod cli;

@@ -16,8 +16,13 @@
 //! `seed`, `run` (`scheme`, `log_every`) and, at the end, `summary` (the [`Summary`] fields as text,
 //! without the wall-clock ones). The same scenario and seed give a byte-identical file.
 //!
-//! The sink only copies each record into a bounded channel; a writer thread encodes, compresses
-//! and writes, so logging costs the control loop little.
+//! With `log_every` = k, control instant i is logged when i is a multiple of k; events are never
+//! thinned. A sink dropped without `finish` (an error or a panic) still finalises its file, summary
+//! section and index included, with an `incomplete` metadata record in place of `summary`.
+//!
+//! The sink only copies each record into a batch handed to a writer thread through a bounded
+//! channel; the writer thread encodes, compresses and writes, so logging costs the control loop
+//! little (see [`McapSink`]).
 
 use crate::control::Scheme;
 use crate::metrics::Summary;
@@ -28,28 +33,27 @@ use anyhow::{Context, anyhow, bail};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
 use serde::Serialize;
+use serde_json::ser::{CompactFormatter, Formatter};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
-use std::time::Duration;
 
 /// The rapier2d-f64 version this crate is built against (checked against Cargo.lock by a test).
 pub const RAPIER2D_VERSION: &str = "0.36.1";
 
-/// Records the channel between the sink and its writer thread holds before `record` blocks.
+/// Records the sink hands its writer thread at a time.
+pub const BATCH: usize = 64;
+
+/// Records in flight between the sink and its writer thread before `record` blocks.
 pub const CHANNEL_CAPACITY: usize = 4096;
 
 /// Points of the desired path drawn on `/scene`.
 pub const PATH_POINTS: usize = 400;
-
-/// How long the writer thread lets records pile up after a wake-up, so that the control loop
-/// pays for waking it at most about once per this period rather than once per record.
-const BATCH_WAIT: Duration = Duration::from_millis(2);
 
 /// Topic names.
 pub mod topics {
@@ -100,8 +104,13 @@ pub fn summary_metadata(summary: &Summary) -> BTreeMap<String, String> {
 
 /// What the sink hands its writer thread.
 enum Msg<const N: usize> {
-    Record(Record<N>),
-    Event { t_s: f64, kind: String, detail: String },
+    /// Up to [`BATCH`] records, in order; the writer sends the emptied buffer back for reuse.
+    Records(Vec<Record<N>>),
+    Event {
+        t_s: f64,
+        kind: String,
+        detail: String,
+    },
     Finish(Box<Summary>),
 }
 
@@ -114,9 +123,16 @@ struct Setup<const N: usize> {
 }
 
 /// A [`Sink`] that logs a run to an MCAP file through a background writer thread.
+///
+/// `record` copies the record into a batch; every [`BATCH`] records the batch goes to the writer
+/// thread through a bounded channel, and its buffer comes back for reuse, so that logging neither
+/// allocates nor wakes the writer at every control instant. A full channel blocks: nothing is lost.
 pub struct McapSink<const N: usize = LINKS> {
     path: PathBuf,
     tx: Option<SyncSender<Msg<N>>>,
+    /// Emptied batch buffers coming back from the writer thread.
+    spare: Receiver<Vec<Record<N>>>,
+    batch: Vec<Record<N>>,
     thread: Option<JoinHandle<anyhow::Result<()>>>,
     log_every: usize,
     k: usize,
@@ -176,14 +192,19 @@ impl<const N: usize> McapSink<N> {
         let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let out = LogWriter::new(BufWriter::with_capacity(1 << 16, file), &setup)
             .with_context(|| format!("cannot start the MCAP log {}", path.display()))?;
-        let (tx, rx) = sync_channel::<Msg<N>>(std::env::var("XCAP").ok().and_then(|s| s.parse().ok()).unwrap_or(CHANNEL_CAPACITY));
+        let slots = CHANNEL_CAPACITY / BATCH;
+        let (tx, rx) = sync_channel::<Msg<N>>(slots);
+        // Room for every buffer in circulation, so that returning one never blocks.
+        let (spare_tx, spare) = sync_channel::<Vec<Record<N>>>(slots + 2);
         let thread = std::thread::Builder::new()
             .name("mcap-writer".into())
-            .spawn(move || out.run(rx))
+            .spawn(move || out.run(rx, spare_tx))
             .context("cannot start the MCAP writer thread")?;
         Ok(Self {
             path: path.to_path_buf(),
             tx: Some(tx),
+            spare,
+            batch: Vec::with_capacity(BATCH),
             thread: Some(thread),
             log_every,
             k: 0,
@@ -195,28 +216,49 @@ impl<const N: usize> McapSink<N> {
         &self.path
     }
 
+    fn send_closed(&self) -> anyhow::Result<()> {
+        bail!("MCAP log {}: already closed", self.path.display())
+    }
+
     /// Send to the writer thread; if it has stopped, collect its error.
     fn send(&mut self, msg: Msg<N>) -> anyhow::Result<()> {
         let Some(tx) = &self.tx else {
-            bail!("MCAP log {}: already closed", self.path.display());
+            return self.send_closed();
         };
         if tx.send(msg).is_ok() {
             return Ok(());
         }
-        // The receiver is gone: the writer thread stopped on an error.
-        Err(self.close().err().unwrap_or_else(|| anyhow!("the MCAP writer thread stopped")))
+        // The receiver is gone: the writer thread stopped on an error. Nothing more can be sent.
+        self.tx = None;
+        Err(self
+            .close()
+            .err()
+            .unwrap_or_else(|| anyhow!("the MCAP writer thread stopped")))
     }
 
-    /// Close the channel and wait for the writer thread, which finalises the file.
+    /// Hand the records batched so far to the writer thread.
+    fn flush_batch(&mut self) -> anyhow::Result<()> {
+        if self.batch.is_empty() {
+            return Ok(());
+        }
+        let next = self.spare.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH));
+        let full = std::mem::replace(&mut self.batch, next);
+        self.send(Msg::Records(full))
+    }
+
+    /// Hand over the last records, close the channel and wait for the writer thread, which
+    /// finalises the file.
     fn close(&mut self) -> anyhow::Result<()> {
+        let flushed = if self.tx.is_some() { self.flush_batch() } else { Ok(()) };
         self.tx = None;
         let Some(thread) = self.thread.take() else {
-            return Ok(());
+            return flushed;
         };
         let result = thread
             .join()
             .map_err(|_| anyhow!("the MCAP writer thread panicked"))
-            .and_then(|r| r);
+            .and_then(|r| r)
+            .and(flushed);
         result.with_context(|| format!("MCAP log {}", self.path.display()))
     }
 }
@@ -226,13 +268,23 @@ impl<const N: usize> Sink<N> for McapSink<N> {
     fn record(&mut self, rec: &Record<N>) -> anyhow::Result<()> {
         let k = self.k;
         self.k += 1;
-        if k % self.log_every != 0 {
+        if self.tx.is_none() {
+            return self.send_closed();
+        }
+        if !k.is_multiple_of(self.log_every) {
             return Ok(());
         }
-        self.send(Msg::Record(*rec))
+        self.batch.push(*rec);
+        if self.batch.len() >= BATCH {
+            self.flush_batch()
+        } else {
+            Ok(())
+        }
     }
 
     fn event(&mut self, t_s: f64, kind: &str, detail: &str) -> anyhow::Result<()> {
+        // Records before the event go first, so that the file keeps the run's order.
+        self.flush_batch()?;
         self.send(Msg::Event {
             t_s,
             kind: kind.into(),
@@ -244,6 +296,7 @@ impl<const N: usize> Sink<N> for McapSink<N> {
         if self.tx.is_none() && self.thread.is_none() {
             return Ok(());
         }
+        self.flush_batch()?;
         self.send(Msg::Finish(Box::new(summary.clone())))?;
         self.close()
     }
@@ -267,73 +320,47 @@ fn nanos(t_s: f64) -> u64 {
     if ns.is_finite() && ns > 0.0 { ns as u64 } else { 0 }
 }
 
-#[derive(Serialize)]
-struct Stamp {
-    sec: u64,
-    nsec: u64,
-}
+/// A JSON text being built by hand, for the per-record messages (serde's field-by-field calls
+/// cost more than the writing): numbers in serde_json's shortest round-trip form, non-finite
+/// numbers as `null`, as serde_json writes them.
+struct Json<'a>(&'a mut Vec<u8>);
 
-impl Stamp {
-    fn of(ns: u64) -> Self {
-        Self {
-            sec: ns / 1_000_000_000,
-            nsec: ns % 1_000_000_000,
+impl Json<'_> {
+    #[inline]
+    fn raw(&mut self, s: &str) -> &mut Self {
+        self.0.extend_from_slice(s.as_bytes());
+        self
+    }
+
+    #[inline]
+    fn num(&mut self, x: f64) -> &mut Self {
+        if x.is_finite() {
+            // Writing to a Vec cannot fail.
+            let _ = CompactFormatter.write_f64(self.0, x);
+        } else {
+            self.0.extend_from_slice(b"null");
         }
+        self
     }
-}
 
-#[derive(Serialize)]
-struct Vec3 {
-    x: f64,
-    y: f64,
-    z: f64,
-}
-
-#[derive(Serialize)]
-struct Quat {
-    x: f64,
-    y: f64,
-    z: f64,
-    w: f64,
-}
-
-impl Quat {
-    fn about_z(angle: f64) -> Self {
-        let (s, c) = (0.5 * angle).sin_cos();
-        Self { x: 0.0, y: 0.0, z: s, w: c }
+    #[inline]
+    fn int(&mut self, x: u64) -> &mut Self {
+        let _ = CompactFormatter.write_u64(self.0, x);
+        self
     }
-}
 
-#[derive(Serialize)]
-struct JointStateMsg<'a> {
-    t: f64,
-    q: &'a [f64],
-    qd: &'a [f64],
-    tau: &'a [f64],
-}
-
-#[derive(Serialize)]
-struct CartesianMsg<'a> {
-    t: f64,
-    x: &'a [f64],
-    xd: &'a [f64],
-    x_des: &'a [f64],
-    xd_des: &'a [f64],
-    xdd_des: &'a [f64],
-    e: &'a [f64],
-    e_norm: f64,
-}
-
-#[derive(Serialize)]
-struct ControllerMsg<'a> {
-    t: f64,
-    scheme: &'a str,
-    v: &'a [f64],
-    phi: &'a [f64],
-    u: &'a [f64],
-    f: &'a [f64],
-    tau_cmd: &'a [f64],
-    singular: bool,
+    #[inline]
+    fn vec(&mut self, v: &[f64]) -> &mut Self {
+        self.0.push(b'[');
+        for (i, x) in v.iter().enumerate() {
+            if i > 0 {
+                self.0.push(b',');
+            }
+            self.num(*x);
+        }
+        self.0.push(b']');
+        self
+    }
 }
 
 #[derive(Serialize)]
@@ -343,49 +370,12 @@ struct EventMsg<'a> {
     detail: &'a str,
 }
 
-#[derive(Serialize)]
-struct Transform<'a> {
-    timestamp: Stamp,
-    parent_frame_id: &'a str,
-    child_frame_id: &'a str,
-    translation: Vec3,
-    rotation: Quat,
-}
-
-#[derive(Serialize)]
-struct Transforms<'a> {
-    transforms: FrameChain<'a>,
-}
-
-/// The chain `world` → `link1` → … → `linkN` → `ee`, serialised as a list of transforms without
-/// building one: joint i turns by q_i about z, and each frame sits at the end of the link before.
-struct FrameChain<'a> {
-    stamp: u64,
-    frames: &'a [String],
-    lengths: &'a [f64],
-    q: &'a [f64],
-}
-
-impl Serialize for FrameChain<'_> {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeSeq;
-        let n = self.q.len();
-        let mut seq = s.serialize_seq(Some(n + 1))?;
-        for i in 0..=n {
-            seq.serialize_element(&Transform {
-                timestamp: Stamp::of(self.stamp),
-                parent_frame_id: &self.frames[i],
-                child_frame_id: &self.frames[i + 1],
-                translation: Vec3 {
-                    x: if i == 0 { 0.0 } else { self.lengths[i - 1] },
-                    y: 0.0,
-                    z: 0.0,
-                },
-                rotation: Quat::about_z(if i < n { self.q[i] } else { 0.0 }),
-            })?;
-        }
-        seq.end()
-    }
+/// `world`, `link1` … `linkN`, `ee`.
+fn frame_names(n: usize) -> Vec<String> {
+    let mut frames = vec!["world".to_string()];
+    frames.extend((1..=n).map(|i| format!("link{i}")));
+    frames.push("ee".into());
+    frames
 }
 
 /// The MCAP writer and the per-channel state, owned by the writer thread.
@@ -394,21 +384,29 @@ struct LogWriter<const N: usize> {
     channel: [u16; 6],
     sequence: [u32; 6],
     buf: Vec<u8>,
-    scheme: String,
-    /// `world`, `link1` … `linkN`, `ee`.
-    frames: Vec<String>,
+    /// The scheme name as a JSON string.
+    scheme_json: String,
+    /// The constant middle of transform i on `/tf`, from the end of its timestamp to its
+    /// rotation's `"z":` (frames `world`, `link1` … `linkN`, `ee`).
+    tf_mid: Vec<String>,
     lengths: [f64; N],
 }
 
 impl<const N: usize> LogWriter<N> {
     fn new(out: BufWriter<File>, setup: &Setup<N>) -> anyhow::Result<Self> {
         let options = WriteOptions::new()
-            .compression(match std::env::var("XCOMP").as_deref() { Ok("none") => None, Ok("lz4") => Some(Compression::Lz4), _ => Some(Compression::Zstd) })
-            .compression_level(std::env::var("XLEVEL").ok().and_then(|s| s.parse().ok()).unwrap_or(1))
+            .compression(Some(Compression::Zstd))
+            // Level 1: on these logs (mostly float digits) it is both faster and smaller than
+            // zstd's default level 3.
+            .compression_level(1)
             // Compress on this thread only: no extra threads, and the output does not depend on
             // the machine's core count.
             .compression_threads(0)
-            .library(format!("armlab/{} {}", env!("CARGO_PKG_VERSION"), mcap::LIBRARY_IDENTIFIER));
+            .library(format!(
+                "armlab/{} {}",
+                env!("CARGO_PKG_VERSION"),
+                mcap::LIBRARY_IDENTIFIER
+            ));
         let mut mcap = options.create(out)?;
         // Metadata first: each one closes the open chunk, and here there is none yet.
         for m in &setup.metadata {
@@ -428,17 +426,30 @@ impl<const N: usize> LogWriter<N> {
             let schema_id = mcap.add_schema(name, "jsonschema", &data)?;
             channel[i] = mcap.add_channel(schema_id, topics::ALL[i], "json", &BTreeMap::new())?;
         }
-        let mut frames = vec!["world".to_string()];
-        frames.extend((1..=N).map(|i| format!("link{i}")));
-        frames.push("ee".into());
+        let lengths: [f64; N] = std::array::from_fn(|i| setup.arm.links[i].length_m);
+        let frames = frame_names(N);
+        let tf_mid = (0..=N)
+            .map(|i| {
+                // Frame i + 1 sits at the end of link i (the world's child at the origin).
+                let x = if i == 0 { 0.0 } else { lengths[i - 1] };
+                let mut s = String::from("},\"parent_frame_id\":");
+                s += &serde_json::to_string(&frames[i])?;
+                s += ",\"child_frame_id\":";
+                s += &serde_json::to_string(&frames[i + 1])?;
+                s += ",\"translation\":{\"x\":";
+                s += &serde_json::to_string(&x)?;
+                s += ",\"y\":0.0,\"z\":0.0},\"rotation\":{\"x\":0.0,\"y\":0.0,\"z\":";
+                Ok(s)
+            })
+            .collect::<anyhow::Result<_>>()?;
         let mut w = Self {
             mcap,
             channel,
             sequence: [0; 6],
             buf: Vec::with_capacity(4096),
-            scheme: setup.scheme.clone(),
-            frames,
-            lengths: std::array::from_fn(|i| setup.arm.links[i].length_m),
+            scheme_json: serde_json::to_string(&setup.scheme)?,
+            tf_mid,
+            lengths,
         };
         let scene = w.scene(&setup.path_xy);
         w.buf.clear();
@@ -469,59 +480,84 @@ impl<const N: usize> LogWriter<N> {
 
     fn record(&mut self, r: &Record<N>) -> anyhow::Result<()> {
         let ns = nanos(r.t_s);
-        let t = r.t_s;
-        self.put_json(
-            JOINT_STATE,
-            ns,
-            &JointStateMsg {
-                t,
-                q: r.q.as_slice(),
-                qd: r.qd.as_slice(),
-                tau: r.tau_applied.as_slice(),
-            },
-        )?;
-        self.put_json(
-            CARTESIAN,
-            ns,
-            &CartesianMsg {
-                t,
-                x: r.x.as_slice(),
-                xd: r.xd.as_slice(),
-                x_des: r.desired.x.as_slice(),
-                xd_des: r.desired.xd.as_slice(),
-                xdd_des: r.desired.xdd.as_slice(),
-                e: r.e.as_slice(),
-                e_norm: r.e_norm,
-            },
-        )?;
         self.buf.clear();
-        serde_json::to_writer(
-            &mut self.buf,
-            &ControllerMsg {
-                t,
-                scheme: &self.scheme,
-                v: r.cmd.v.as_slice(),
-                phi: r.cmd.phi.as_slice(),
-                u: r.cmd.u.as_slice(),
-                f: r.cmd.f.as_slice(),
-                tau_cmd: r.cmd.tau.as_slice(),
-                singular: r.cmd.singular,
-            },
-        )?;
-        self.put(CONTROLLER, ns)?;
-        self.tf(ns, r)
-    }
+        Json(&mut self.buf)
+            .raw("{\"t\":")
+            .num(r.t_s)
+            .raw(",\"q\":")
+            .vec(r.q.as_slice())
+            .raw(",\"qd\":")
+            .vec(r.qd.as_slice())
+            .raw(",\"tau\":")
+            .vec(r.tau_applied.as_slice())
+            .raw("}");
+        self.put(JOINT_STATE, ns)?;
 
-    /// The link frames at one instant.
-    fn tf(&mut self, ns: u64, r: &Record<N>) -> anyhow::Result<()> {
         self.buf.clear();
-        let transforms = FrameChain {
-            stamp: ns,
-            frames: &self.frames,
-            lengths: &self.lengths,
-            q: r.q.as_slice(),
-        };
-        serde_json::to_writer(&mut self.buf, &Transforms { transforms })?;
+        Json(&mut self.buf)
+            .raw("{\"t\":")
+            .num(r.t_s)
+            .raw(",\"x\":")
+            .vec(r.x.as_slice())
+            .raw(",\"xd\":")
+            .vec(r.xd.as_slice())
+            .raw(",\"x_des\":")
+            .vec(r.desired.x.as_slice())
+            .raw(",\"xd_des\":")
+            .vec(r.desired.xd.as_slice())
+            .raw(",\"xdd_des\":")
+            .vec(r.desired.xdd.as_slice())
+            .raw(",\"e\":")
+            .vec(r.e.as_slice())
+            .raw(",\"e_norm\":")
+            .num(r.e_norm)
+            .raw("}");
+        self.put(CARTESIAN, ns)?;
+
+        self.buf.clear();
+        Json(&mut self.buf)
+            .raw("{\"t\":")
+            .num(r.t_s)
+            .raw(",\"scheme\":")
+            .raw(&self.scheme_json)
+            .raw(",\"v\":")
+            .vec(r.cmd.v.as_slice())
+            .raw(",\"phi\":")
+            .vec(r.cmd.phi.as_slice())
+            .raw(",\"u\":")
+            .vec(r.cmd.u.as_slice())
+            .raw(",\"f\":")
+            .vec(r.cmd.f.as_slice())
+            .raw(",\"tau_cmd\":")
+            .vec(r.cmd.tau.as_slice())
+            .raw(if r.cmd.singular {
+                ",\"singular\":true}"
+            } else {
+                ",\"singular\":false}"
+            });
+        self.put(CONTROLLER, ns)?;
+
+        // The frame chain: joint i turns by q_i about z; the end effector has no joint.
+        self.buf.clear();
+        let mut j = Json(&mut self.buf);
+        j.raw("{\"transforms\":[");
+        for (i, mid) in self.tf_mid.iter().enumerate() {
+            let (sin, cos) = (0.5 * if i < N { r.q[i] } else { 0.0 }).sin_cos();
+            j.raw(if i == 0 {
+                "{\"timestamp\":{\"sec\":"
+            } else {
+                ",{\"timestamp\":{\"sec\":"
+            })
+            .int(ns / 1_000_000_000)
+            .raw(",\"nsec\":")
+            .int(ns % 1_000_000_000)
+            .raw(mid)
+            .num(sin)
+            .raw(",\"w\":")
+            .num(cos)
+            .raw("}}");
+        }
+        j.raw("]}");
         self.put(TF, ns)
     }
 
@@ -554,12 +590,15 @@ impl<const N: usize> LogWriter<N> {
             let l = self.lengths[i];
             let cube = json!({"pose": pose_at(0.5 * l), "size": {"x": l, "y": 0.04, "z": 0.04}, "color": link_color});
             let joint = json!({"pose": zero_pose, "size": {"x": 0.08, "y": 0.08, "z": 0.08}, "color": joint_color});
-            let name = &self.frames[i + 1];
-            entities.push(entity(name, name, vec![cube], vec![joint], vec![]));
+            let name = format!("link{}", i + 1);
+            entities.push(entity(&name, &name, vec![cube], vec![joint], vec![]));
         }
         let ee = json!({"pose": zero_pose, "size": {"x": 0.06, "y": 0.06, "z": 0.06}, "color": {"r": 0.85, "g": 0.2, "b": 0.2, "a": 1.0}});
         entities.push(entity("ee", "ee", vec![], vec![ee], vec![]));
-        let points: Vec<Value> = path_xy.iter().map(|p| json!({"x": p[0], "y": p[1], "z": 0.0})).collect();
+        let points: Vec<Value> = path_xy
+            .iter()
+            .map(|p| json!({"x": p[0], "y": p[1], "z": 0.0}))
+            .collect();
         let line = json!({
             "type": 0,
             "pose": zero_pose,
@@ -575,48 +614,36 @@ impl<const N: usize> LogWriter<N> {
     }
 
     /// The thread's loop: write messages until the channel closes, then finalise the file.
-    fn run(mut self, rx: Receiver<Msg<N>>) -> anyhow::Result<()> {
+    fn run(mut self, rx: Receiver<Msg<N>>, spare: SyncSender<Vec<Record<N>>>) -> anyhow::Result<()> {
         let mut finished = false;
-        let result = (|| -> anyhow::Result<()> {
-            // Block for a message, then let a batch pile up and drain it: the sender pays for a
-            // wake-up about once per BATCH_WAIT, not once per record.
-            while let Ok(first) = rx.recv() {
-                let mut next = Some(first);
-                let mut waited = false;
-                while let Some(msg) = next.take() {
-                    self.handle(msg, &mut finished)?;
-                    next = match rx.try_recv() {
-                        Ok(m) => Some(m),
-                        Err(TryRecvError::Empty) if !waited && !finished => {
-                            waited = true;
-                            std::thread::sleep(BATCH_WAIT);
-                            rx.try_recv().ok()
-                        }
-                        Err(_) => None,
-                    };
-                }
-            }
-            Ok(())
-        })();
+        let result = rx.iter().try_for_each(|msg| self.handle(msg, &mut finished, &spare));
         drop(rx);
         if result.is_ok() && !finished {
             // Dropped without `finish` (an error or a panic): say so in the file.
             let _ = self.mcap.write_metadata(&Metadata {
                 name: "incomplete".into(),
-                metadata: [("reason".to_string(), "the log was closed before the end of the run".to_string())].into(),
+                metadata: [(
+                    "reason".to_string(),
+                    "the log was closed before the end of the run".to_string(),
+                )]
+                .into(),
             });
         }
         let finalised = self.finalise();
-        if let Ok(st) = std::fs::read_to_string("/proc/thread-self/stat") {
-            let f: Vec<&str> = st.rsplit(')').next().unwrap().split_whitespace().collect();
-            eprintln!("XCPU writer utime+stime ticks: {} {}", f[11], f[12]);
-        }
         result.and(finalised)
     }
 
-    fn handle(&mut self, msg: Msg<N>, finished: &mut bool) -> anyhow::Result<()> {
+    fn handle(&mut self, msg: Msg<N>, finished: &mut bool, spare: &SyncSender<Vec<Record<N>>>) -> anyhow::Result<()> {
         match msg {
-            Msg::Record(r) => self.record(&r),
+            Msg::Records(mut batch) => {
+                for r in &batch {
+                    self.record(r)?;
+                }
+                batch.clear();
+                // If the sink is gone or has buffers enough, this one is simply dropped.
+                let _ = spare.try_send(batch);
+                Ok(())
+            }
             Msg::Event { t_s, kind, detail } => self.put_json(
                 EVENTS,
                 nanos(t_s),
@@ -698,7 +725,10 @@ fn cartesian_schema() -> Value {
             ("xd_des", vector("desired velocity, in m/s")),
             ("xdd_des", vector("desired acceleration, in m/s²")),
             ("e", vector("E = X_d − X, in m")),
-            ("e_norm", json!({"type": ["number", "null"], "description": "‖E‖, in m"})),
+            (
+                "e_norm",
+                json!({"type": ["number", "null"], "description": "‖E‖, in m"}),
+            ),
         ],
     )
 }
@@ -714,7 +744,10 @@ fn controller_schema() -> Value {
             ("phi", vector("network output Φ, in the unit of where it enters")),
             ("u", vector("control input U, in m/s²")),
             ("f", vector("Cartesian force F, in N")),
-            ("tau_cmd", vector("commanded torque before delay and saturation, in N·m")),
+            (
+                "tau_cmd",
+                vector("commanded torque before delay and saturation, in N·m"),
+            ),
             ("singular", json!({"type": "boolean", "description": "J near singular"})),
         ],
     )
@@ -736,12 +769,19 @@ fn stamp_schema() -> Value {
     object(
         "time",
         "timestamp",
-        &[("sec", json!({"type": "integer", "minimum": 0})), ("nsec", json!({"type": "integer", "minimum": 0}))],
+        &[
+            ("sec", json!({"type": "integer", "minimum": 0})),
+            ("nsec", json!({"type": "integer", "minimum": 0})),
+        ],
     )
 }
 
 fn vector3_schema() -> Value {
-    object("foxglove.Vector3", "3D vector", &[("x", number()), ("y", number()), ("z", number())])
+    object(
+        "foxglove.Vector3",
+        "3D vector",
+        &[("x", number()), ("y", number()), ("z", number())],
+    )
 }
 
 fn quaternion_schema() -> Value {
@@ -753,11 +793,19 @@ fn quaternion_schema() -> Value {
 }
 
 fn pose_schema() -> Value {
-    object("foxglove.Pose", "pose", &[("position", vector3_schema()), ("orientation", quaternion_schema())])
+    object(
+        "foxglove.Pose",
+        "pose",
+        &[("position", vector3_schema()), ("orientation", quaternion_schema())],
+    )
 }
 
 fn color_schema() -> Value {
-    object("foxglove.Color", "RGBA color", &[("r", number()), ("g", number()), ("b", number()), ("a", number())])
+    object(
+        "foxglove.Color",
+        "RGBA color",
+        &[("r", number()), ("g", number()), ("b", number()), ("a", number())],
+    )
 }
 
 fn array_of(items: Value) -> Value {
@@ -776,7 +824,11 @@ fn frame_transforms_schema() -> Value {
             ("rotation", quaternion_schema()),
         ],
     );
-    object("foxglove.FrameTransforms", "An array of FrameTransform messages", &[("transforms", array_of(transform))])
+    object(
+        "foxglove.FrameTransforms",
+        "An array of FrameTransform messages",
+        &[("transforms", array_of(transform))],
+    )
 }
 
 fn scene_update_schema() -> Value {
@@ -784,14 +836,21 @@ fn scene_update_schema() -> Value {
         object(
             title,
             "A primitive",
-            &[("pose", pose_schema()), ("size", vector3_schema()), ("color", color_schema())],
+            &[
+                ("pose", pose_schema()),
+                ("size", vector3_schema()),
+                ("color", color_schema()),
+            ],
         )
     };
     let line = object(
         "foxglove.LinePrimitive",
         "Points connected by lines",
         &[
-            ("type", json!({"type": "integer", "description": "0 line strip, 1 line loop, 2 line list"})),
+            (
+                "type",
+                json!({"type": "integer", "description": "0 line strip, 1 line loop, 2 line list"}),
+            ),
             ("pose", pose_schema()),
             ("thickness", number()),
             ("scale_invariant", json!({"type": "boolean"})),
@@ -924,7 +983,9 @@ pub fn inspect(path: &Path) -> anyhow::Result<Inspection> {
         total += 1;
         start = start.min(msg.log_time);
         end = end.max(msg.log_time);
-        let entry = counts.entry(msg.channel.id).or_insert_with(|| (channel_info(&msg.channel), 0));
+        let entry = counts
+            .entry(msg.channel.id)
+            .or_insert_with(|| (channel_info(&msg.channel), 0));
         entry.1 += 1;
     }
     let mut chunks = 0;
@@ -944,7 +1005,9 @@ pub fn inspect(path: &Path) -> anyhow::Result<Inspection> {
                 for (id, n) in &stats.channel_message_counts {
                     let found = counts.get(id).map(|c| c.1).unwrap_or(0);
                     if *n != found {
-                        problems.push(format!("channel {id}: statistics count {n} messages, the file holds {found}"));
+                        problems.push(format!(
+                            "channel {id}: statistics count {n} messages, the file holds {found}"
+                        ));
                     }
                 }
             }
@@ -1009,7 +1072,10 @@ pub fn read_topic(path: &Path, topic: &str) -> anyhow::Result<Vec<Value>> {
         }
         seen = true;
         if msg.channel.message_encoding != "json" {
-            bail!("{name}: topic {topic} is {}-encoded, not JSON", msg.channel.message_encoding);
+            bail!(
+                "{name}: topic {topic} is {}-encoded, not JSON",
+                msg.channel.message_encoding
+            );
         }
         let v: Value = serde_json::from_slice(&msg.data)
             .with_context(|| format!("{name}: message {} of {topic} is not valid JSON", msg.sequence))?;
@@ -1031,16 +1097,28 @@ impl fmt::Display for Inspection {
                 self.messages,
                 self.duration_s,
                 self.chunks,
-                if self.compression.is_empty() { "uncompressed" } else { &self.compression }
+                if self.compression.is_empty() {
+                    "uncompressed"
+                } else {
+                    &self.compression
+                }
             )?,
             _ => writeln!(f, "no messages")?,
         }
         writeln!(f)?;
         let tw = self.channels.iter().map(|c| c.topic.len()).max().unwrap_or(0).max(5);
         let sw = self.channels.iter().map(|c| c.schema.len()).max().unwrap_or(0).max(6);
-        writeln!(f, "{:<tw$}  {:<sw$}  {:<8}  {:>9}", "topic", "schema", "encoding", "messages")?;
+        writeln!(
+            f,
+            "{:<tw$}  {:<sw$}  {:<8}  {:>9}",
+            "topic", "schema", "encoding", "messages"
+        )?;
         for c in &self.channels {
-            writeln!(f, "{:<tw$}  {:<sw$}  {:<8}  {:>9}", c.topic, c.schema, c.message_encoding, c.messages)?;
+            writeln!(
+                f,
+                "{:<tw$}  {:<sw$}  {:<8}  {:>9}",
+                c.topic, c.schema, c.message_encoding, c.messages
+            )?;
         }
         // The summary first, then the other records; long values (the scenario TOML) as a line count.
         let mut names: Vec<&String> = self.metadata.keys().collect();

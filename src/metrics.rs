@@ -91,8 +91,21 @@ impl Metrics {
     }
 
     /// The summary; a diverged run never counts as converged.
-    pub fn summary(&self, scenario: &str, scheme: &str, diverged: bool, steps: u64, wall_s: f64) -> Summary {
-        let rms = |s: f64, n: u64| if n > 0 { (s / n as f64).sqrt() } else { f64::NAN };
+    pub fn summary(
+        &self,
+        scenario: &str,
+        scheme: &str,
+        diverged: bool,
+        steps: u64,
+        wall_s: f64,
+    ) -> Summary {
+        let rms = |s: f64, n: u64| {
+            if n > 0 {
+                (s / n as f64).sqrt()
+            } else {
+                f64::NAN
+            }
+        };
         Summary {
             scenario: scenario.to_string(),
             scheme: scheme.to_string(),
@@ -107,7 +120,11 @@ impl Metrics {
             diverged,
             steps,
             wall_s,
-            steps_per_s: if wall_s > 0.0 { steps as f64 / wall_s } else { 0.0 },
+            steps_per_s: if wall_s > 0.0 {
+                steps as f64 / wall_s
+            } else {
+                0.0
+            },
         }
     }
 }
@@ -126,11 +143,16 @@ mod tests {
         assert_eq!(s.converge_time_s, Some(3.0));
         assert_eq!(s.max_error_m, 0.1);
         // Second half is t ≥ 2: samples 0.006, 0.003, 0.002, 0.001.
-        let late = ((0.006f64.powi(2) + 0.003f64.powi(2) + 0.002f64.powi(2) + 0.001f64.powi(2)) / 4.0).sqrt();
+        let late = ((0.006f64.powi(2) + 0.003f64.powi(2) + 0.002f64.powi(2) + 0.001f64.powi(2))
+            / 4.0)
+            .sqrt();
         assert!((s.rms_error_late_m - late).abs() < 1e-15);
         let mut never = Metrics::new(1.0);
         never.add(0.0, 0.001, 0.0, 0.0, 0.0);
         never.add(1.0, 0.01, 0.0, 0.0, 0.0);
-        assert_eq!(never.summary("s", "ct", false, 0, 0.0).converge_time_s, None);
+        assert_eq!(
+            never.summary("s", "ct", false, 0, 0.0).converge_time_s,
+            None
+        );
     }
 }

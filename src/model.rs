@@ -261,7 +261,12 @@ impl<const N: usize> Arm<N> {
     }
 
     fn task_from(f: &Frames<N>, phi: f64) -> VecN<N> {
-        const { assert!(N >= 1 && N <= 3, "the task space is (x, y, φ) truncated to N ≤ 3") };
+        const {
+            assert!(
+                N >= 1 && N <= 3,
+                "the task space is (x, y, φ) truncated to N ≤ 3"
+            )
+        };
         let full = [f.ee.x, f.ee.y, phi];
         VecN::from_fn(|r, _| full[r])
     }
@@ -400,7 +405,12 @@ impl<const N: usize> Arm<N> {
 
     /// |det J| normalised by the product of the link lengths (|sin q2| for two links).
     pub fn manipulability(&self, q: &VecN<N>) -> f64 {
-        let scale: f64 = self.links.iter().take(N.min(2)).map(|l| l.length_m).product();
+        let scale: f64 = self
+            .links
+            .iter()
+            .take(N.min(2))
+            .map(|l| l.length_m)
+            .product();
         determinant(&self.jacobian(q)).abs() / scale
     }
 
@@ -417,7 +427,12 @@ impl<const N: usize> Arm<N> {
         let d = self.mass_matrix_from(&f);
         let h = self.bias_from(&f, &w);
         let det_j = determinant(&j);
-        let scale: f64 = self.links.iter().take(N.min(2)).map(|l| l.length_m).product();
+        let scale: f64 = self
+            .links
+            .iter()
+            .take(N.min(2))
+            .map(|l| l.length_m)
+            .product();
         let m = det_j.abs() / scale;
         let (j_inv, singular) = match (m >= sing.det_threshold).then(|| inverse(&j)).flatten() {
             Some(inv) => (inv, false),
@@ -455,7 +470,8 @@ pub fn inverse<const N: usize>(m: &MatN<N>) -> Option<MatN<N>> {
     let mut a = *m;
     let mut inv = MatN::<N>::identity();
     for col in 0..N {
-        let pivot = (col..N).max_by(|&r1, &r2| a[(r1, col)].abs().total_cmp(&a[(r2, col)].abs()))?;
+        let pivot =
+            (col..N).max_by(|&r1, &r2| a[(r1, col)].abs().total_cmp(&a[(r2, col)].abs()))?;
         let p = a[(pivot, col)];
         if p.abs() < f64::MIN_POSITIVE * 1e10 || !p.is_finite() {
             return None;
@@ -487,7 +503,9 @@ pub fn determinant<const N: usize>(m: &MatN<N>) -> f64 {
     let mut a = *m;
     let mut det = 1.0;
     for col in 0..N {
-        let Some(pivot) = (col..N).max_by(|&r1, &r2| a[(r1, col)].abs().total_cmp(&a[(r2, col)].abs())) else {
+        let Some(pivot) =
+            (col..N).max_by(|&r1, &r2| a[(r1, col)].abs().total_cmp(&a[(r2, col)].abs()))
+        else {
             return 0.0;
         };
         let p = a[(pivot, col)];
@@ -520,7 +538,15 @@ mod tests {
     use super::*;
 
     /// The closed-form two-link point-mass model (Lewis, Dawson & Abdallah, Example 2.2.1).
-    fn lewis(q: &VecN<2>, qd: &VecN<2>, m1: f64, m2: f64, a1: f64, a2: f64, g: f64) -> (MatN<2>, VecN<2>) {
+    fn lewis(
+        q: &VecN<2>,
+        qd: &VecN<2>,
+        m1: f64,
+        m2: f64,
+        a1: f64,
+        a2: f64,
+        g: f64,
+    ) -> (MatN<2>, VecN<2>) {
         let (c2, s2) = (q[1].cos(), q[1].sin());
         let d11 = (m1 + m2) * a1 * a1 + m2 * a2 * a2 + 2.0 * m2 * a1 * a2 * c2;
         let d12 = m2 * a2 * a2 + m2 * a1 * a2 * c2;
@@ -536,7 +562,11 @@ mod tests {
     #[test]
     fn two_link_point_mass_model_matches_lewis_closed_form() {
         let arm = Arm::point_masses([1.0, 0.7], [0.8, 2.4], 9.81);
-        for (q1, q2, w1, w2) in [(0.3, 0.9, 1.0, -2.0), (-1.2, 2.5, 0.4, 3.0), (2.0, -0.4, -1.5, 0.2)] {
+        for (q1, q2, w1, w2) in [
+            (0.3, 0.9, 1.0, -2.0),
+            (-1.2, 2.5, 0.4, 3.0),
+            (2.0, -0.4, -1.5, 0.2),
+        ] {
             let q = VecN::<2>::new(q1, q2);
             let qd = VecN::<2>::new(w1, w2);
             let (d, h) = lewis(&q, &qd, 0.8, 2.4, 1.0, 0.7, 9.81);

@@ -65,7 +65,10 @@ impl Mlp {
     /// stay identical forever); the output layer starts at exactly 0, as in the paper, so the
     /// network's first output is Φ = 0 and the controller starts as plain computed torque.
     pub fn new(sizes: &[usize], activation: Activation, seed: u64) -> Self {
-        assert!(sizes.len() >= 2 && sizes.iter().all(|&s| s > 0), "bad layer sizes {sizes:?}");
+        assert!(
+            sizes.len() >= 2 && sizes.iter().all(|&s| s > 0),
+            "bad layer sizes {sizes:?}"
+        );
         let mut offsets = Vec::with_capacity(sizes.len());
         let mut total = 0;
         for l in 0..sizes.len() - 1 {
@@ -212,7 +215,11 @@ mod tests {
     /// I = ½ Σ (Φ_k − target_k)² for the finite-difference check.
     fn loss(net: &mut Mlp, x: &[f64], target: &[f64]) -> f64 {
         let phi = net.forward(x).to_vec();
-        0.5 * phi.iter().zip(target).map(|(p, t)| (p - t).powi(2)).sum::<f64>()
+        0.5 * phi
+            .iter()
+            .zip(target)
+            .map(|(p, t)| (p - t).powi(2))
+            .sum::<f64>()
     }
 
     #[test]
@@ -240,7 +247,11 @@ mod tests {
                 net.weights_mut()[k] = w0;
                 let fd = (up - down) / (2.0 * eps);
                 // Central differences are O(eps²) ≈ 1e-12 accurate; roundoff ≈ 1e-16/eps = 1e-10.
-                assert!((fd - grad[k]).abs() < 1e-8, "{act:?} weight {k}: {fd} vs {}", grad[k]);
+                assert!(
+                    (fd - grad[k]).abs() < 1e-8,
+                    "{act:?} weight {k}: {fd} vs {}",
+                    grad[k]
+                );
             }
         }
     }
@@ -252,7 +263,11 @@ mod tests {
         let c = Mlp::new(&[6, 8, 2], Activation::Sigmoid, 2);
         let hidden = 8 * 7;
         assert!(a.weights()[hidden..].iter().all(|&w| w == 0.0));
-        assert!(a.weights()[..hidden].iter().all(|&w| w != 0.0 && w.abs() < 1.0 / 6f64.sqrt()));
+        assert!(
+            a.weights()[..hidden]
+                .iter()
+                .all(|&w| w != 0.0 && w.abs() < 1.0 / 6f64.sqrt())
+        );
         assert_eq!(a.weights(), b.weights());
         assert_ne!(a.weights(), c.weights());
     }

@@ -188,7 +188,11 @@ impl<const N: usize> RapierArm<N> {
             .expect("link 1 is in a multibody")
             .multibody;
         let link_ids: [usize; N] = std::array::from_fn(|i| {
-            world.multibody_joints.rigid_body_link(bodies[i + 1]).expect("link is in the multibody").id
+            world
+                .multibody_joints
+                .rigid_body_link(bodies[i + 1])
+                .expect("link is in the multibody")
+                .id
         });
         let mut arm = Self {
             world,
@@ -208,7 +212,9 @@ impl<const N: usize> RapierArm<N> {
     /// Collapse the fixed root, then set the start pose, rates, damping and friction.
     fn init_state(&mut self) {
         let (multibody, bodies) = (&mut self.world.multibody_joints, &mut self.world.bodies);
-        let mb = multibody.get_multibody_mut(self.mb).expect("multibody exists");
+        let mb = multibody
+            .get_multibody_mut(self.mb)
+            .expect("multibody exists");
         // Before this first pass the fixed root still has free DoFs and every index is shifted.
         mb.forward_kinematics(bodies, true);
         for i in 0..N {
@@ -232,13 +238,20 @@ impl<const N: usize> RapierArm<N> {
     }
 
     fn multibody(&self) -> &rp::Multibody {
-        self.world.multibody_joints.get_multibody(self.mb).expect("multibody exists")
+        self.world
+            .multibody_joints
+            .get_multibody(self.mb)
+            .expect("multibody exists")
     }
 
     fn apply_friction(&mut self, joint: usize) {
         let f = self.spec.friction[joint];
         let dof = self.dof[joint];
-        let mb = self.world.multibody_joints.get_multibody_mut(self.mb).expect("multibody exists");
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.mb)
+            .expect("multibody exists");
         mb.damping_mut()[dof] = f.viscous_nms;
         mb.frictions_mut()[dof] = f.coulomb_nm;
     }
@@ -259,7 +272,11 @@ impl<const N: usize> RapierArm<N> {
     pub fn set_joint_limits(&mut self, joint: usize, limits: Option<[f64; 2]>) {
         self.spec.limits[joint] = limits;
         let id = self.link_id[joint];
-        let mb = self.world.multibody_joints.get_multibody_mut(self.mb).expect("multibody exists");
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.mb)
+            .expect("multibody exists");
         let data = &mut mb.link_mut(id).expect("link exists").joint.data;
         match limits {
             Some(l) => {

@@ -4,7 +4,8 @@ use crate::metrics::Summary;
 use std::fmt::Write;
 
 fn opt(v: Option<f64>) -> String {
-    v.map(|x| format!("{x:.2}")).unwrap_or_else(|| "never".into())
+    v.map(|x| format!("{x:.2}"))
+        .unwrap_or_else(|| "never".into())
 }
 
 /// The comparison table: one row per controller, one column per metric.
@@ -42,7 +43,9 @@ pub fn log_grid(min: f64, max: f64, per_decade: u32) -> Vec<f64> {
         .map(|k| {
             let v = min * 10f64.powf(k as f64 / per_decade as f64);
             // Round to 3 significant figures so grid values print and parse cleanly.
-            format!("{v:.2e}").parse::<f64>().expect("a formatted float parses")
+            format!("{v:.2e}")
+                .parse::<f64>()
+                .expect("a formatted float parses")
         })
         .collect()
 }
@@ -51,7 +54,10 @@ pub fn log_grid(min: f64, max: f64, per_decade: u32) -> Vec<f64> {
 pub fn eta_table(points: &[crate::experiment::EtaPoint], grid: &[f64]) -> String {
     use crate::control::Scheme;
     let mut out = String::new();
-    let _ = writeln!(out, "late RMS ‖E‖ (mm) by learning rate η; \"div\" = diverged");
+    let _ = writeln!(
+        out,
+        "late RMS ‖E‖ (mm) by learning rate η; \"div\" = diverged"
+    );
     let _ = writeln!(out, "| η | tau | force | u | xd |");
     let _ = writeln!(out, "|---:|---:|---:|---:|---:|");
     for &eta in grid {
@@ -91,7 +97,11 @@ pub fn robustness_table(rows: &[crate::experiment::RobustnessRow]) -> String {
     let _ = writeln!(out);
     let _ = writeln!(out, "|---|{}", "---:|".repeat(Scheme::ALL.len()));
     for row in rows {
-        let ct = row.runs.iter().find(|r| r.scheme == "ct").map(|r| r.rms_error_late_m);
+        let ct = row
+            .runs
+            .iter()
+            .find(|r| r.scheme == "ct")
+            .map(|r| r.rms_error_late_m);
         let _ = write!(out, "| {} |", row.effect);
         for r in &row.runs {
             let cell = if r.diverged {
@@ -104,6 +114,9 @@ pub fn robustness_table(rows: &[crate::experiment::RobustnessRow]) -> String {
         }
         let _ = writeln!(out);
     }
-    let _ = writeln!(out, "cells: late RMS ‖E‖ in mm (ratio to ct on the same effect)");
+    let _ = writeln!(
+        out,
+        "cells: late RMS ‖E‖ in mm (ratio to ct on the same effect)"
+    );
     out
 }

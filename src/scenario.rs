@@ -378,7 +378,9 @@ fn err(file: &str, key: &str, expected: impl std::fmt::Display) -> ScenarioError
 fn parse_value(raw: &str) -> toml::Value {
     let doc = format!("v = {raw}");
     match doc.parse::<toml::Table>() {
-        Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(raw.into())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(raw.into())),
         Err(_) => toml::Value::String(raw.into()),
     }
 }
@@ -390,7 +392,9 @@ fn apply_override(root: &mut toml::Table, file: &str, spec: &str) -> Result<(), 
         .ok_or_else(|| ScenarioError(format!("--set {spec}: expected dotted.key=value")))?;
     let keys: Vec<&str> = path.trim().split('.').collect();
     if keys.iter().any(|k| k.is_empty()) {
-        return Err(ScenarioError(format!("--set {spec}: empty key in `{path}`")));
+        return Err(ScenarioError(format!(
+            "--set {spec}: empty key in `{path}`"
+        )));
     }
     let mut table = root;
     for (i, k) in keys[..keys.len() - 1].iter().enumerate() {
@@ -401,13 +405,13 @@ fn apply_override(root: &mut toml::Table, file: &str, spec: &str) -> Result<(), 
         let next = match entry {
             toml::Value::Table(t) => t,
             toml::Value::Array(a) => {
-                let idx: usize = keys[i + 1].parse().map_err(|_| {
-                    err(file, path, format!("an index into the array `{k}`"))
-                })?;
+                let idx: usize = keys[i + 1]
+                    .parse()
+                    .map_err(|_| err(file, path, format!("an index into the array `{k}`")))?;
                 let len = a.len();
-                let el = a.get_mut(idx).ok_or_else(|| {
-                    err(file, path, format!("an index below {len} into `{k}`"))
-                })?;
+                let el = a
+                    .get_mut(idx)
+                    .ok_or_else(|| err(file, path, format!("an index below {len} into `{k}`")))?;
                 if i + 2 == keys.len() {
                     *el = parse_value(raw.trim());
                     return Ok(());
@@ -442,24 +446,47 @@ fn deep_merge(base: &mut toml::Table, over: toml::Table) {
 }
 
 /// Replace a table's `base = "file"` by the merged contents of that file (recursively).
-fn resolve_base(mut table: toml::Table, file: &str, dir: &Path, depth: usize) -> Result<toml::Table, ScenarioError> {
+fn resolve_base(
+    mut table: toml::Table,
+    file: &str,
+    dir: &Path,
+    depth: usize,
+) -> Result<toml::Table, ScenarioError> {
     let Some(base) = table.remove("base") else {
         return Ok(table);
     };
     let toml::Value::String(rel) = base else {
-        return Err(err(file, "base", "a file name (string) relative to this file"));
+        return Err(err(
+            file,
+            "base",
+            "a file name (string) relative to this file",
+        ));
     };
     if depth > 8 {
-        return Err(err(file, "base", "a chain of at most 8 base files (is there a cycle?)"));
+        return Err(err(
+            file,
+            "base",
+            "a chain of at most 8 base files (is there a cycle?)",
+        ));
     }
     let path = dir.join(&rel);
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| err(file, "base", format!("a readable scenario file; {name}: {e}")))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        err(
+            file,
+            "base",
+            format!("a readable scenario file; {name}: {e}"),
+        )
+    })?;
     let parent: toml::Table = text
         .parse()
         .map_err(|e: toml::de::Error| ScenarioError(format!("{name}: {}", e.message().trim())))?;
-    let mut merged = resolve_base(parent, &name, path.parent().unwrap_or(Path::new(".")), depth + 1)?;
+    let mut merged = resolve_base(
+        parent,
+        &name,
+        path.parent().unwrap_or(Path::new(".")),
+        depth + 1,
+    )?;
     deep_merge(&mut merged, table);
     Ok(merged)
 }
@@ -468,14 +495,20 @@ fn resolve_base(mut table: toml::Table, file: &str, dir: &Path, depth: usize) ->
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|l| l.chars().count())
+        .unwrap_or(0)
+        + 1;
     (line, col)
 }
 
 impl Scenario {
     /// The built-in paper scenario.
     pub fn paper() -> Self {
-        Self::parse(PAPER_TOML, "<built-in paper.toml>", &[]).expect("the built-in scenario is valid")
+        Self::parse(PAPER_TOML, "<built-in paper.toml>", &[])
+            .expect("the built-in scenario is valid")
     }
 
     /// Read and validate a file, then apply overrides.
@@ -495,7 +528,12 @@ impl Scenario {
         Self::parse_in(text, file, None, overrides)
     }
 
-    fn parse_in(text: &str, file: &str, dir: Option<&Path>, overrides: &[String]) -> Result<Self, ScenarioError> {
+    fn parse_in(
+        text: &str,
+        file: &str,
+        dir: Option<&Path>,
+        overrides: &[String],
+    ) -> Result<Self, ScenarioError> {
         let located = |e: &toml::de::Error, key: Option<String>| {
             let at = e
                 .span()
@@ -504,7 +542,10 @@ impl Scenario {
                     format!(":{l}:{c}")
                 })
                 .unwrap_or_default();
-            let key = key.filter(|k| k != ".").map(|k| format!(" key `{k}`:")).unwrap_or_default();
+            let key = key
+                .filter(|k| k != ".")
+                .map(|k| format!(" key `{k}`:"))
+                .unwrap_or_default();
             ScenarioError(format!("{file}{at}:{key} {}", e.message().trim()))
         };
         let mut table: toml::Table = text.parse().map_err(|e| located(&e, None))?;
@@ -527,7 +568,11 @@ impl Scenario {
                 _ => " (merged with its base, after --set)",
             };
             serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-                ScenarioError(format!("{file}{note}: key `{}`: {}", e.path(), e.inner().to_string().trim()))
+                ScenarioError(format!(
+                    "{file}{note}: key `{}`: {}",
+                    e.path(),
+                    e.inner().to_string().trim()
+                ))
             })?
         };
         scenario.validate(file)?;
@@ -544,87 +589,183 @@ impl Scenario {
         let a = &self.arm;
         for i in 0..LINKS {
             if !(a.lengths_m[i] > 0.0 && a.lengths_m[i].is_finite()) {
-                return Err(err(file, &format!("arm.lengths_m[{i}]"), format!("a positive length in m, got {}", a.lengths_m[i])));
+                return Err(err(
+                    file,
+                    &format!("arm.lengths_m[{i}]"),
+                    format!("a positive length in m, got {}", a.lengths_m[i]),
+                ));
             }
             if !(a.masses_kg[i] > 0.0 && a.masses_kg[i].is_finite()) {
-                return Err(err(file, &format!("arm.masses_kg[{i}]"), format!("a positive mass in kg, got {}", a.masses_kg[i])));
+                return Err(err(
+                    file,
+                    &format!("arm.masses_kg[{i}]"),
+                    format!("a positive mass in kg, got {}", a.masses_kg[i]),
+                ));
             }
-            for (key, v) in [("coulomb_nm", a.coulomb_nm[i]), ("viscous_nms", a.viscous_nms[i])] {
+            for (key, v) in [
+                ("coulomb_nm", a.coulomb_nm[i]),
+                ("viscous_nms", a.viscous_nms[i]),
+            ] {
                 if !(v >= 0.0 && v.is_finite()) {
-                    return Err(err(file, &format!("arm.{key}[{i}]"), format!("a non-negative friction, got {v}")));
+                    return Err(err(
+                        file,
+                        &format!("arm.{key}[{i}]"),
+                        format!("a non-negative friction, got {v}"),
+                    ));
                 }
             }
             let m = &self.model;
-            for (key, v) in [("mass_factors", m.mass_factors[i]), ("inertia_factors", m.inertia_factors[i])] {
+            for (key, v) in [
+                ("mass_factors", m.mass_factors[i]),
+                ("inertia_factors", m.inertia_factors[i]),
+            ] {
                 if !(v >= 0.0 && v.is_finite()) {
-                    return Err(err(file, &format!("model.{key}[{i}]"), format!("a non-negative factor, got {v}")));
+                    return Err(err(
+                        file,
+                        &format!("model.{key}[{i}]"),
+                        format!("a non-negative factor, got {v}"),
+                    ));
                 }
             }
         }
         if a.mass_model == MassModel::Custom && (a.com_m.is_none() || a.inertia_kgm2.is_none()) {
-            return Err(err(file, "arm.com_m", "com_m and inertia_kgm2 with mass_model = \"custom\""));
+            return Err(err(
+                file,
+                "arm.com_m",
+                "com_m and inertia_kgm2 with mass_model = \"custom\"",
+            ));
         }
         if let Some(inertia) = a.inertia_kgm2
             && inertia.iter().any(|&v| !(v >= 0.0))
         {
-            return Err(err(file, "arm.inertia_kgm2", "non-negative inertias in kg·m²"));
+            return Err(err(
+                file,
+                "arm.inertia_kgm2",
+                "non-negative inertias in kg·m²",
+            ));
         }
         if a.limits_lower_rad.is_some() != a.limits_upper_rad.is_some() {
-            return Err(err(file, "arm.limits_upper_rad", "both limits_lower_rad and limits_upper_rad, or neither"));
+            return Err(err(
+                file,
+                "arm.limits_upper_rad",
+                "both limits_lower_rad and limits_upper_rad, or neither",
+            ));
         }
         if let (Some(lo), Some(hi)) = (a.limits_lower_rad, a.limits_upper_rad) {
             for i in 0..LINKS {
                 if !(lo[i] < hi[i]) || a.q0_rad[i] < lo[i] || a.q0_rad[i] > hi[i] {
-                    return Err(err(file, &format!("arm.limits_lower_rad[{i}]"), format!("lower < upper with q0 between them, got [{}, {}] and q0 {}", lo[i], hi[i], a.q0_rad[i])));
+                    return Err(err(
+                        file,
+                        &format!("arm.limits_lower_rad[{i}]"),
+                        format!(
+                            "lower < upper with q0 between them, got [{}, {}] and q0 {}",
+                            lo[i], hi[i], a.q0_rad[i]
+                        ),
+                    ));
                 }
             }
         }
         if a.solver.substeps == 0 || a.solver.pgs_iterations == 0 {
-            return Err(err(file, "arm.solver.substeps", "at least 1 substep and 1 PGS iteration"));
+            return Err(err(
+                file,
+                "arm.solver.substeps",
+                "at least 1 substep and 1 PGS iteration",
+            ));
         }
         if !(0.0..1.0).contains(&self.model.perturbation) {
-            return Err(err(file, "model.perturbation", format!("a fraction in [0, 1), got {}", self.model.perturbation)));
+            return Err(err(
+                file,
+                "model.perturbation",
+                format!("a fraction in [0, 1), got {}", self.model.perturbation),
+            ));
         }
         let t = &self.timing;
-        for (key, v) in [("duration_s", t.duration_s), ("control_period_s", t.control_period_s), ("physics_dt_s", t.physics_dt_s)] {
+        for (key, v) in [
+            ("duration_s", t.duration_s),
+            ("control_period_s", t.control_period_s),
+            ("physics_dt_s", t.physics_dt_s),
+        ] {
             if !(v > 0.0 && v.is_finite()) {
-                return Err(err(file, &format!("timing.{key}"), format!("a positive time in s, got {v}")));
+                return Err(err(
+                    file,
+                    &format!("timing.{key}"),
+                    format!("a positive time in s, got {v}"),
+                ));
             }
         }
         let ratio = t.control_period_s / t.physics_dt_s;
         if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
-            return Err(err(file, "timing.control_period_s", format!("a whole multiple of timing.physics_dt_s ({} s), got {} s", t.physics_dt_s, t.control_period_s)));
+            return Err(err(
+                file,
+                "timing.control_period_s",
+                format!(
+                    "a whole multiple of timing.physics_dt_s ({} s), got {} s",
+                    t.physics_dt_s, t.control_period_s
+                ),
+            ));
         }
         if t.duration_s < t.control_period_s {
-            return Err(err(file, "timing.duration_s", "at least one control period"));
+            return Err(err(
+                file,
+                "timing.duration_s",
+                "at least one control period",
+            ));
         }
         let c = &self.controller;
         for i in 0..LINKS {
             if !(c.kp[i] > 0.0 && c.kd[i] > 0.0) {
-                return Err(err(file, &format!("controller.kp[{i}]"), "positive gains kp and kd"));
+                return Err(err(
+                    file,
+                    &format!("controller.kp[{i}]"),
+                    "positive gains kp and kd",
+                ));
             }
         }
         if c.accel_filter_hz < 0.0 {
-            return Err(err(file, "controller.accel_filter_hz", "a cutoff ≥ 0 Hz (0 for none)"));
+            return Err(err(
+                file,
+                "controller.accel_filter_hz",
+                "a cutoff ≥ 0 Hz (0 for none)",
+            ));
         }
         if !(c.singular_det > 0.0 && c.singular_det < 1.0) {
-            return Err(err(file, "controller.singular_det", "a threshold in (0, 1)"));
+            return Err(err(
+                file,
+                "controller.singular_det",
+                "a threshold in (0, 1)",
+            ));
         }
         let nn = &c.nn;
         if nn.hidden.is_empty() || nn.hidden.contains(&0) {
-            return Err(err(file, "controller.nn.hidden", "one or more positive layer sizes, e.g. [8]"));
+            return Err(err(
+                file,
+                "controller.nn.hidden",
+                "one or more positive layer sizes, e.g. [8]",
+            ));
         }
         if !(0.0..1.0).contains(&nn.alpha) {
-            return Err(err(file, "controller.nn.alpha", format!("a momentum in [0, 1), got {}", nn.alpha)));
+            return Err(err(
+                file,
+                "controller.nn.alpha",
+                format!("a momentum in [0, 1), got {}", nn.alpha),
+            ));
         }
         for s in Scheme::NN {
             let eta = nn.eta.get(s);
             if !(eta >= 0.0 && eta.is_finite()) {
-                return Err(err(file, &format!("controller.nn.eta.{s}"), format!("a learning rate ≥ 0, got {eta}")));
+                return Err(err(
+                    file,
+                    &format!("controller.nn.eta.{s}"),
+                    format!("a learning rate ≥ 0, got {eta}"),
+                ));
             }
         }
         if !(nn.kp_train_factor > 0.0) {
-            return Err(err(file, "controller.nn.kp_train_factor", "a positive factor"));
+            return Err(err(
+                file,
+                "controller.nn.kp_train_factor",
+                "a positive factor",
+            ));
         }
         if let Some(lim) = self.io.torque_limit_nm
             && lim.iter().any(|&l| !(l > 0.0))
@@ -637,27 +778,60 @@ impl Scenario {
         for (i, e) in self.events.iter().enumerate() {
             let key = format!("events[{i}].t_s");
             if !(e.t_s() >= 0.0 && e.t_s() <= t.duration_s) {
-                return Err(err(file, &key, format!("a time within the run, 0 to {} s, got {}", t.duration_s, e.t_s())));
+                return Err(err(
+                    file,
+                    &key,
+                    format!(
+                        "a time within the run, 0 to {} s, got {}",
+                        t.duration_s,
+                        e.t_s()
+                    ),
+                ));
             }
             match e {
                 EventFile::AttachPayload { mass_kg, link, .. } => {
                     if !(*mass_kg >= 0.0) {
-                        return Err(err(file, &format!("events[{i}].mass_kg"), "a non-negative mass in kg"));
+                        return Err(err(
+                            file,
+                            &format!("events[{i}].mass_kg"),
+                            "a non-negative mass in kg",
+                        ));
                     }
                     if link.is_some_and(|l| l >= LINKS) {
-                        return Err(err(file, &format!("events[{i}].link"), format!("a link index below {LINKS}")));
+                        return Err(err(
+                            file,
+                            &format!("events[{i}].link"),
+                            format!("a link index below {LINKS}"),
+                        ));
                     }
                 }
-                EventFile::SetFriction { joint, coulomb_nm, viscous_nms, .. } => {
+                EventFile::SetFriction {
+                    joint,
+                    coulomb_nm,
+                    viscous_nms,
+                    ..
+                } => {
                     if *joint >= LINKS {
-                        return Err(err(file, &format!("events[{i}].joint"), format!("a joint index below {LINKS}")));
+                        return Err(err(
+                            file,
+                            &format!("events[{i}].joint"),
+                            format!("a joint index below {LINKS}"),
+                        ));
                     }
                     if *coulomb_nm < 0.0 || *viscous_nms < 0.0 {
-                        return Err(err(file, &format!("events[{i}].coulomb_nm"), "non-negative friction"));
+                        return Err(err(
+                            file,
+                            &format!("events[{i}].coulomb_nm"),
+                            "non-negative friction",
+                        ));
                     }
                 }
                 EventFile::ForcePulse { duration_s, .. } if !(*duration_s > 0.0) => {
-                    return Err(err(file, &format!("events[{i}].duration_s"), "a positive duration in s"));
+                    return Err(err(
+                        file,
+                        &format!("events[{i}].duration_s"),
+                        "a positive duration in s",
+                    ));
                 }
                 _ => {}
             }
@@ -666,12 +840,23 @@ impl Scenario {
         let q0 = VecN::<LINKS>::from(a.q0_rad);
         let m = arm.manipulability(&q0);
         if m < self.controller.singular_det {
-            return Err(err(file, "arm.q0_rad", format!("a start pose away from a singular J (|sin q2| = {m:.3} is below controller.singular_det = {})", self.controller.singular_det)));
+            return Err(err(
+                file,
+                "arm.q0_rad",
+                format!(
+                    "a start pose away from a singular J (|sin q2| = {m:.3} is below controller.singular_det = {})",
+                    self.controller.singular_det
+                ),
+            ));
         }
         if let TrajectoryFile::Circle(cir) = &self.trajectory
             && !(cir.radius_m > 0.0 && cir.period_s > 0.0)
         {
-            return Err(err(file, "trajectory.radius_m", "a positive radius and period"));
+            return Err(err(
+                file,
+                "trajectory.radius_m",
+                "a positive radius and period",
+            ));
         }
         if let TrajectoryFile::MinJerk { duration_s, .. } = &self.trajectory
             && !(*duration_s > 0.0)
@@ -718,7 +903,10 @@ impl Scenario {
         let mf: [f64; LINKS] = std::array::from_fn(|i| m.mass_factors[i] * draw());
         let inf: [f64; LINKS] = std::array::from_fn(|i| m.inertia_factors[i] * draw());
         // The model keeps the true link geometry; a different mass model re-derives the inertia.
-        let base = self.links(m.mass_model.unwrap_or(self.arm.mass_model), self.arm.masses_kg);
+        let base = self.links(
+            m.mass_model.unwrap_or(self.arm.mass_model),
+            self.arm.masses_kg,
+        );
         base.scaled(mf, inf)
     }
 
@@ -755,7 +943,10 @@ impl Scenario {
     pub fn trajectory(&self) -> Box<dyn Trajectory<LINKS> + Send + Sync> {
         let arm = self.true_arm();
         match &self.trajectory {
-            TrajectoryFile::JointSines { joints } => Box::new(JointSines { arm, joints: *joints }),
+            TrajectoryFile::JointSines { joints } => Box::new(JointSines {
+                arm,
+                joints: *joints,
+            }),
             TrajectoryFile::Circle(c) => Box::new(*c),
             TrajectoryFile::MinJerk { to_m, duration_s } => Box::new(MinJerk {
                 from_m: arm.task_position(&VecN::from(self.arm.q0_rad)),
@@ -768,7 +959,11 @@ impl Scenario {
     /// The controller for `scheme` (the oracle gets the true arm).
     pub fn controller(&self, scheme: Scheme) -> CartesianController<LINKS> {
         let c = &self.controller;
-        let model = if scheme == Scheme::Oracle { self.true_arm() } else { self.nominal_arm() };
+        let model = if scheme == Scheme::Oracle {
+            self.true_arm()
+        } else {
+            self.nominal_arm()
+        };
         let nn = NnConfig {
             hidden: c.nn.hidden.clone(),
             activation: c.nn.activation,
@@ -802,7 +997,13 @@ impl Scenario {
             .map(|e| Event {
                 t_s: e.t_s(),
                 kind: match e {
-                    EventFile::AttachPayload { mass_kg, link, at_m, name, .. } => {
+                    EventFile::AttachPayload {
+                        mass_kg,
+                        link,
+                        at_m,
+                        name,
+                        ..
+                    } => {
                         let link = link.unwrap_or(LINKS - 1);
                         EventKind::AttachPayload {
                             name: name.clone(),
@@ -813,15 +1014,26 @@ impl Scenario {
                             },
                         }
                     }
-                    EventFile::DetachPayload { name, .. } => EventKind::DetachPayload { name: name.clone() },
-                    EventFile::SetFriction { joint, coulomb_nm, viscous_nms, .. } => EventKind::SetFriction {
+                    EventFile::DetachPayload { name, .. } => {
+                        EventKind::DetachPayload { name: name.clone() }
+                    }
+                    EventFile::SetFriction {
+                        joint,
+                        coulomb_nm,
+                        viscous_nms,
+                        ..
+                    } => EventKind::SetFriction {
                         joint: *joint,
                         friction: JointFriction {
                             coulomb_nm: *coulomb_nm,
                             viscous_nms: *viscous_nms,
                         },
                     },
-                    EventFile::ForcePulse { force_n, duration_s, .. } => EventKind::ForcePulse {
+                    EventFile::ForcePulse {
+                        force_n,
+                        duration_s,
+                        ..
+                    } => EventKind::ForcePulse {
                         force_n: *force_n,
                         duration_s: *duration_s,
                     },
@@ -839,11 +1051,13 @@ impl Scenario {
             },
             events,
             io: Loop {
-                torque_limit_nm: VecN::from(self.io.torque_limit_nm.unwrap_or([f64::INFINITY; LINKS])),
+                torque_limit_nm: VecN::from(
+                    self.io.torque_limit_nm.unwrap_or([f64::INFINITY; LINKS]),
+                ),
                 delay_periods: self.io.delay_periods,
                 q_noise_rad: self.io.q_noise_rad,
                 qd_noise_radps: self.io.qd_noise_radps,
-                noise_seed: self.seed ^ 0x6e6f_6973_65, // "noise"
+                noise_seed: self.seed ^ 0x006e_6f69_7365, // "noise"
             },
         }
     }

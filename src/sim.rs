@@ -192,17 +192,29 @@ pub struct Outcome {
 }
 
 /// The task position and velocity as the engine reports them.
-fn task_state<const N: usize>(p: Vector2<f64>, v: Vector2<f64>, q: &VecN<N>, qd: &VecN<N>) -> (VecN<N>, VecN<N>) {
-    let pick = |a: Vector2<f64>, phi: f64| VecN::<N>::from_fn(|i, _| match i {
-        0 => a.x,
-        1 => a.y,
-        _ => phi,
-    });
+fn task_state<const N: usize>(
+    p: Vector2<f64>,
+    v: Vector2<f64>,
+    q: &VecN<N>,
+    qd: &VecN<N>,
+) -> (VecN<N>, VecN<N>) {
+    let pick = |a: Vector2<f64>, phi: f64| {
+        VecN::<N>::from_fn(|i, _| match i {
+            0 => a.x,
+            1 => a.y,
+            _ => phi,
+        })
+    };
     (pick(p, q.sum()), pick(v, qd.sum()))
 }
 
 /// Why a state counts as diverged, if it does.
-fn divergence<const N: usize>(q: &VecN<N>, qd: &VecN<N>, cmd: &Command<N>, max_w: f64) -> Option<String> {
+fn divergence<const N: usize>(
+    q: &VecN<N>,
+    qd: &VecN<N>,
+    cmd: &Command<N>,
+    max_w: f64,
+) -> Option<String> {
     if !(q.iter().chain(qd.iter()).all(|x| x.is_finite())) {
         return Some("joint state is not finite".into());
     }
@@ -217,7 +229,10 @@ fn divergence<const N: usize>(q: &VecN<N>, qd: &VecN<N>, cmd: &Command<N>, max_w
         ));
     }
     if !(max_w <= bounds::MAX_NN_WEIGHT) {
-        return Some(format!("NN weight {max_w:.3e} passed {:.0e}", bounds::MAX_NN_WEIGHT));
+        return Some(format!(
+            "NN weight {max_w:.3e} passed {:.0e}",
+            bounds::MAX_NN_WEIGHT
+        ));
     }
     None
 }
@@ -300,20 +315,32 @@ impl<const N: usize> Runner<N> {
     }
 
     /// Apply the events due by time `t`.
-    fn apply_events(&mut self, t: f64, plant: &mut dyn Plant<N>, controller: &mut dyn Controller<N>, sinks: &mut [&mut dyn Sink<N>]) {
+    fn apply_events(
+        &mut self,
+        t: f64,
+        plant: &mut dyn Plant<N>,
+        controller: &mut dyn Controller<N>,
+        sinks: &mut [&mut dyn Sink<N>],
+    ) {
         let half_dt = 0.5 * self.cfg.timing.physics_dt_s;
         // A half-step tolerance, for event times such as 0.1 × 3.
-        while self.next_event < self.cfg.events.len() && self.cfg.events[self.next_event].t_s <= t + half_dt {
+        while self.next_event < self.cfg.events.len()
+            && self.cfg.events[self.next_event].t_s <= t + half_dt
+        {
             let ev = self.cfg.events[self.next_event].clone();
             self.next_event += 1;
             let detail = match &ev.kind {
                 EventKind::AttachPayload { name, payload } => {
                     self.payloads.push((name.clone(), *payload));
-                    format!("{name}: {} kg on link {} at {:?} m", payload.mass_kg, payload.link, payload.at_m)
+                    format!(
+                        "{name}: {} kg on link {} at {:?} m",
+                        payload.mass_kg, payload.link, payload.at_m
+                    )
                 }
                 EventKind::DetachPayload { name } => {
                     let before = self.payloads.len();
-                    self.payloads.retain(|(n, _)| name.as_ref().is_some_and(|x| x != n));
+                    self.payloads
+                        .retain(|(n, _)| name.as_ref().is_some_and(|x| x != n));
                     format!("{} payload(s) removed", before - self.payloads.len())
                 }
                 EventKind::SetFriction { joint, friction } => {
@@ -323,7 +350,10 @@ impl<const N: usize> Runner<N> {
                         friction.coulomb_nm, friction.viscous_nms
                     )
                 }
-                EventKind::ForcePulse { force_n, duration_s } => {
+                EventKind::ForcePulse {
+                    force_n,
+                    duration_s,
+                } => {
                     plant.set_external_force(Vector2::from(*force_n));
                     self.pulse_end = Some(t + duration_s);
                     format!("{force_n:?} N for {duration_s} s")
@@ -333,12 +363,18 @@ impl<const N: usize> Runner<N> {
                     String::new()
                 }
             };
-            if matches!(ev.kind, EventKind::AttachPayload { .. } | EventKind::DetachPayload { .. }) {
+            if matches!(
+                ev.kind,
+                EventKind::AttachPayload { .. } | EventKind::DetachPayload { .. }
+            ) {
                 self.payload_list.clear();
-                self.payload_list.extend(self.payloads.iter().map(|(_, p)| *p));
+                self.payload_list
+                    .extend(self.payloads.iter().map(|(_, p)| *p));
                 plant.set_payloads(&self.payload_list);
             }
-            emit_all(sinks, &mut self.sink_error, |s| s.event(t, ev.kind.name(), &detail));
+            emit_all(sinks, &mut self.sink_error, |s| {
+                s.event(t, ev.kind.name(), &detail)
+            });
         }
     }
 
@@ -403,10 +439,18 @@ impl<const N: usize> Runner<N> {
         };
         emit_all(sinks, &mut self.sink_error, |s| s.record(&rec));
         if let Some(why) = divergence(&q, &qd, &cmd, controller.max_abs_weight()) {
-            emit_all(sinks, &mut self.sink_error, |s| s.event(t, "diverged", &why));
+            emit_all(sinks, &mut self.sink_error, |s| {
+                s.event(t, "diverged", &why)
+            });
             return Step::Diverged(why);
         }
-        self.metrics.add(t, rec.e_norm, cmd.v.norm(), cmd.phi.norm(), tau_applied.amax());
+        self.metrics.add(
+            t,
+            rec.e_norm,
+            cmd.v.norm(),
+            cmd.phi.norm(),
+            tau_applied.amax(),
+        );
 
         plant.set_torque(&tau_applied);
         let dt = self.cfg.timing.physics_dt_s;
@@ -426,7 +470,8 @@ impl<const N: usize> Runner<N> {
 
     /// The summary so far.
     pub fn summary(&self, scheme: &str, diverged: bool, wall_s: f64) -> Summary {
-        self.metrics.summary(&self.cfg.name, scheme, diverged, self.steps, wall_s)
+        self.metrics
+            .summary(&self.cfg.name, scheme, diverged, self.steps, wall_s)
     }
 }
 
@@ -451,7 +496,11 @@ pub fn run<const N: usize>(
             interrupted = true;
             let t = runner.time_s();
             emit_all(sinks, &mut runner.sink_error, |s| {
-                s.event(t, "interrupted", "stopped from outside before the end of the run")
+                s.event(
+                    t,
+                    "interrupted",
+                    "stopped from outside before the end of the run",
+                )
             });
             break;
         }
@@ -464,7 +513,11 @@ pub fn run<const N: usize>(
             }
         }
     }
-    let summary = runner.summary(controller.scheme().name(), divergence.is_some(), started.elapsed().as_secs_f64());
+    let summary = runner.summary(
+        controller.scheme().name(),
+        divergence.is_some(),
+        started.elapsed().as_secs_f64(),
+    );
     let mut err = runner.sink_error.take();
     emit_all(sinks, &mut err, |s| s.finish(&summary));
     if let Some(e) = err {
@@ -495,7 +548,8 @@ impl<const N: usize> Sink<N> for Recorder<N> {
     }
 
     fn event(&mut self, t_s: f64, kind: &str, detail: &str) -> anyhow::Result<()> {
-        self.events.push((t_s, kind.to_string(), detail.to_string()));
+        self.events
+            .push((t_s, kind.to_string(), detail.to_string()));
         Ok(())
     }
 

@@ -133,7 +133,9 @@ impl Sweep {
             .map_err(|e| ScenarioError(format!("{file}: {}", e.to_string().trim())))?;
         let base: PathBuf = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
         let name = spec.name.clone().unwrap_or_else(|| {
-            path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "sweep".into())
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "sweep".into())
         });
         // Each axis as a list of TOML value texts.
         let mut axis_values: Vec<Vec<String>> = Vec::new();
@@ -141,7 +143,8 @@ impl Sweep {
             let vals = match (&axis.values, &axis.random) {
                 (Some(v), None) if !v.is_empty() => v.iter().map(value_text).collect(),
                 (None, Some(r)) if r.count > 0 && r.min <= r.max && (!r.log || r.min > 0.0) => {
-                    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_add(i as u64 * 0x9e37_79b9));
+                    let mut rng =
+                        ChaCha8Rng::seed_from_u64(spec.seed.wrapping_add(i as u64 * 0x9e37_79b9));
                     (0..r.count)
                         .map(|_| {
                             let u: f64 = rng.r#gen();
@@ -150,7 +153,11 @@ impl Sweep {
                             } else {
                                 r.min + u * (r.max - r.min)
                             };
-                            if r.integer { format!("{}", x.round() as i64) } else { format!("{x:?}") }
+                            if r.integer {
+                                format!("{}", x.round() as i64)
+                            } else {
+                                format!("{x:?}")
+                            }
                         })
                         .collect()
                 }
@@ -164,7 +171,9 @@ impl Sweep {
             axis_values.push(vals);
         }
         if spec.schemes.is_empty() {
-            return Err(ScenarioError(format!("{file}: key `schemes`: expected at least one scheme")));
+            return Err(ScenarioError(format!(
+                "{file}: key `schemes`: expected at least one scheme"
+            )));
         }
         // Cartesian product, last axis fastest, schemes innermost.
         let mut points: Vec<Vec<String>> = vec![Vec::new()];
@@ -197,9 +206,19 @@ impl Sweep {
                     overrides.push(format!("{key}={v}"));
                 }
                 let sc = Scenario::load(&base, &overrides).map_err(|e| {
-                    ScenarioError(format!("{file}: case {index} ({scheme}, {values:?}): {}", e.0))
+                    ScenarioError(format!(
+                        "{file}: case {index} ({scheme}, {values:?}): {}",
+                        e.0
+                    ))
                 })?;
-                cases.push((Case { index, scheme, values }, sc));
+                cases.push((
+                    Case {
+                        index,
+                        scheme,
+                        values,
+                    },
+                    sc,
+                ));
             }
         }
         Ok(Self {
@@ -211,7 +230,13 @@ impl Sweep {
 
     /// Run the cases of shard `shard` of `shards` (0-based) on `threads` threads (0 for all),
     /// calling `progress` after each case.
-    pub fn run(&self, threads: usize, shard: usize, shards: usize, progress: &(dyn Fn() + Sync)) -> SweepOutput {
+    pub fn run(
+        &self,
+        threads: usize,
+        shard: usize,
+        shards: usize,
+        progress: &(dyn Fn() + Sync),
+    ) -> SweepOutput {
         let mine: Vec<&(Case, Scenario)> = self
             .cases
             .iter()
@@ -249,20 +274,30 @@ pub fn merge(parts: Vec<SweepOutput>) -> Result<SweepOutput, String> {
     let mut results: Vec<CaseResult> = Vec::with_capacity(total);
     for p in parts {
         if p.name != name || p.total_cases != total || p.axes != axes {
-            return Err(format!("shard of sweep `{}` ({} cases) does not match `{name}` ({total} cases)", p.name, p.total_cases));
+            return Err(format!(
+                "shard of sweep `{}` ({} cases) does not match `{name}` ({total} cases)",
+                p.name, p.total_cases
+            ));
         }
         results.extend(p.results);
     }
     results.sort_by_key(|r| r.case.index);
     for (i, r) in results.iter().enumerate() {
         if r.case.index != i {
-            return Err(format!("case {i} is missing or duplicated in the merged shards"));
+            return Err(format!(
+                "case {i} is missing or duplicated in the merged shards"
+            ));
         }
     }
     if results.len() != total {
         return Err(format!("merged {} of {total} cases", results.len()));
     }
-    Ok(SweepOutput { name, total_cases: total, axes, results })
+    Ok(SweepOutput {
+        name,
+        total_cases: total,
+        axes,
+        results,
+    })
 }
 
 fn quantile(sorted: &[f64], p: f64) -> f64 {
@@ -302,7 +337,8 @@ pub fn aggregate(out: &SweepOutput) -> Vec<SchemeAggregate> {
     schemes
         .iter()
         .map(|&s| {
-            let mine: Vec<&CaseResult> = out.results.iter().filter(|r| r.case.scheme == s).collect();
+            let mine: Vec<&CaseResult> =
+                out.results.iter().filter(|r| r.case.scheme == s).collect();
             let mut late: Vec<f64> = mine
                 .iter()
                 .filter(|r| !r.summary.diverged)
@@ -315,7 +351,11 @@ pub fn aggregate(out: &SweepOutput) -> Vec<SchemeAggregate> {
                 .filter_map(|r| {
                     out.results
                         .iter()
-                        .find(|c| c.case.scheme == Scheme::Ct && c.case.values == r.case.values && !c.summary.diverged)
+                        .find(|c| {
+                            c.case.scheme == Scheme::Ct
+                                && c.case.values == r.case.values
+                                && !c.summary.diverged
+                        })
                         .map(|c| r.summary.rms_error_late_m / c.summary.rms_error_late_m)
                 })
                 .collect();
@@ -337,10 +377,16 @@ pub fn aggregate(out: &SweepOutput) -> Vec<SchemeAggregate> {
 pub fn table(out: &SweepOutput) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "sweep `{}`: {} cases", out.name, out.results.len());
-    let _ = writeln!(s, "| scheme | cases | median late RMS (mm) | p95 late RMS (mm) | median ratio to ct | diverged |");
+    let _ = writeln!(
+        s,
+        "| scheme | cases | median late RMS (mm) | p95 late RMS (mm) | median ratio to ct | diverged |"
+    );
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
     for a in aggregate(out) {
-        let ratio = a.median_ratio_to_ct.map(|r| format!("{r:.4}")).unwrap_or_else(|| "-".into());
+        let ratio = a
+            .median_ratio_to_ct
+            .map(|r| format!("{r:.4}"))
+            .unwrap_or_else(|| "-".into());
         let _ = writeln!(
             s,
             "| {} | {} | {:.4} | {:.4} | {ratio} | {} |",
@@ -384,15 +430,27 @@ pub fn table(out: &SweepOutput) -> String {
             }
             let _ = writeln!(s);
         }
-        let _ = writeln!(s, "best value per scheme (lowest late RMS, diverged runs excluded):");
+        let _ = writeln!(
+            s,
+            "best value per scheme (lowest late RMS, diverged runs excluded):"
+        );
         for sc in &schemes {
             if let Some(best) = out
                 .results
                 .iter()
                 .filter(|r| r.case.scheme == *sc && !r.summary.diverged)
-                .min_by(|a, b| a.summary.rms_error_late_m.total_cmp(&b.summary.rms_error_late_m))
+                .min_by(|a, b| {
+                    a.summary
+                        .rms_error_late_m
+                        .total_cmp(&b.summary.rms_error_late_m)
+                })
             {
-                let _ = writeln!(s, "  {sc}: {} ({:.4} mm)", best.case.values[0].1, best.summary.rms_error_late_m * 1e3);
+                let _ = writeln!(
+                    s,
+                    "  {sc}: {} ({:.4} mm)",
+                    best.case.values[0].1,
+                    best.summary.rms_error_late_m * 1e3
+                );
             }
         }
     }
@@ -410,8 +468,20 @@ pub fn csv(out: &SweepOutput) -> String {
     };
     let mut s = String::new();
     let fields = [
-        "scenario", "scheme", "rms_error_m", "rms_error_late_m", "max_error_m", "final_error_m",
-        "converge_time_s", "rms_v", "rms_phi", "peak_torque_nm", "diverged", "steps", "wall_s", "steps_per_s",
+        "scenario",
+        "scheme",
+        "rms_error_m",
+        "rms_error_late_m",
+        "max_error_m",
+        "final_error_m",
+        "converge_time_s",
+        "rms_v",
+        "rms_phi",
+        "peak_torque_nm",
+        "diverged",
+        "steps",
+        "wall_s",
+        "steps_per_s",
     ];
     let header: Vec<String> = ["case".to_string()]
         .into_iter()
@@ -430,7 +500,9 @@ pub fn csv(out: &SweepOutput) -> String {
             format!("{:?}", m.rms_error_late_m),
             format!("{:?}", m.max_error_m),
             format!("{:?}", m.final_error_m),
-            m.converge_time_s.map(|x| format!("{x:?}")).unwrap_or_default(),
+            m.converge_time_s
+                .map(|x| format!("{x:?}"))
+                .unwrap_or_default(),
             format!("{:?}", m.rms_v),
             format!("{:?}", m.rms_phi),
             format!("{:?}", m.peak_torque_nm),
@@ -447,13 +519,20 @@ pub fn csv(out: &SweepOutput) -> String {
 /// Write `sweep.json` and `sweep.csv` into `dir`.
 pub fn write(out: &SweepOutput, dir: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    std::fs::write(dir.join("sweep.json"), serde_json::to_string_pretty(out).expect("serialisable"))?;
+    std::fs::write(
+        dir.join("sweep.json"),
+        serde_json::to_string_pretty(out).expect("serialisable"),
+    )?;
     std::fs::write(dir.join("sweep.csv"), csv(out))
 }
 
 /// Read a `sweep.json` from a directory (or the file itself).
 pub fn read(path: &Path) -> Result<SweepOutput, String> {
-    let file = if path.is_dir() { path.join("sweep.json") } else { path.to_path_buf() };
+    let file = if path.is_dir() {
+        path.join("sweep.json")
+    } else {
+        path.to_path_buf()
+    };
     let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
     serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))
 }

@@ -161,14 +161,25 @@ mod tests {
             let xd_fd = (c.x - a.x) / (2.0 * h);
             let xdd_fd = (c.xd - a.xd) / (2.0 * h);
             // O(h²) truncation with third derivatives ≲ 10: ≈ 1e-9; roundoff ≈ 1e-16/h ≈ 1e-11.
-            assert!((xd_fd - b.xd).amax() < 1e-7, "Ẋ at t = {t}: {xd_fd} vs {}", b.xd);
-            assert!((xdd_fd - b.xdd).amax() < 1e-7, "Ẍ at t = {t}: {xdd_fd} vs {}", b.xdd);
+            assert!(
+                (xd_fd - b.xd).amax() < 1e-7,
+                "Ẋ at t = {t}: {xd_fd} vs {}",
+                b.xd
+            );
+            assert!(
+                (xdd_fd - b.xdd).amax() < 1e-7,
+                "Ẍ at t = {t}: {xdd_fd} vs {}",
+                b.xdd
+            );
         }
     }
 
     #[test]
     fn paper_path_derivatives_match_finite_differences() {
-        check(&JointSines::paper(paper_arm()), &[0.0, 0.37, 1.9, 4.2, 7.77]);
+        check(
+            &JointSines::paper(paper_arm()),
+            &[0.0, 0.37, 1.9, 4.2, 7.77],
+        );
     }
 
     #[test]

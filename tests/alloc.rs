@@ -10,7 +10,6 @@
 use armlab::control::Scheme;
 use armlab::model::VecN;
 use armlab::plant::{JointFriction, Payload, Plant};
-use armlab::scenario::Scenario;
 use armlab::sim::{Runner, Step};
 use nalgebra::Vector2;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -94,11 +93,17 @@ fn unlogged_closed_loop_makes_no_heap_allocation_per_step() {
         let traj = sc.trajectory();
         let mut runner = Runner::new(&sc.run_config());
         for _ in 0..100 {
-            assert_eq!(runner.step(&mut plant, &mut controller, traj.as_ref(), &mut []), Step::Continue);
+            assert_eq!(
+                runner.step(&mut plant, &mut controller, traj.as_ref(), &mut []),
+                Step::Continue
+            );
         }
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         for _ in 0..2000 {
-            assert_eq!(runner.step(&mut plant, &mut controller, traj.as_ref(), &mut []), Step::Continue);
+            assert_eq!(
+                runner.step(&mut plant, &mut controller, traj.as_ref(), &mut []),
+                Step::Continue
+            );
         }
         let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
         println!("{scheme}: {during} allocations outside the engine in 2000 loop steps");

@@ -76,7 +76,9 @@ fn assert_summary_matches(stored: &std::collections::BTreeMap<String, String>, s
         if x.is_nan() {
             assert_eq!(stored[k], "null", "{k}");
         } else {
-            let got: f64 = stored[k].parse().unwrap_or_else(|_| panic!("{k} = {:?} is not a number", stored[k]));
+            let got: f64 = stored[k]
+                .parse()
+                .unwrap_or_else(|_| panic!("{k} = {:?} is not a number", stored[k]));
             assert_eq!(got, x, "{k}");
         }
     };
@@ -122,7 +124,11 @@ fn the_log_holds_every_record_exactly() {
         (topics::SCENE, "foxglove.SceneUpdate", 1),
     ] {
         let c = info.channel(topic).unwrap_or_else(|| panic!("no {topic}"));
-        assert_eq!((c.schema.as_str(), c.message_encoding.as_str(), c.messages), (schema, "json", count as u64), "{topic}");
+        assert_eq!(
+            (c.schema.as_str(), c.message_encoding.as_str(), c.messages),
+            (schema, "json", count as u64),
+            "{topic}"
+        );
     }
     assert_eq!(info.compression, "zstd");
     assert_eq!(info.start_s, Some(0.0));
@@ -133,7 +139,10 @@ fn the_log_holds_every_record_exactly() {
     assert_eq!(info.metadata["run"]["scheme"], "tau");
     assert_summary_matches(info.summary().unwrap(), &out.summary);
     let text = info.to_string();
-    assert!(text.contains("/arm/joint_state") && text.contains("rms_error_m"), "{text}");
+    assert!(
+        text.contains("/arm/joint_state") && text.contains("rms_error_m"),
+        "{text}"
+    );
 
     let js = log::read_topic(&p1, topics::JOINT_STATE).unwrap();
     let cart = log::read_topic(&p1, topics::CARTESIAN).unwrap();
@@ -160,24 +169,39 @@ fn the_log_holds_every_record_exactly() {
         let chain = tf[k]["transforms"].as_array().unwrap();
         let frames: Vec<(&str, &str)> = chain
             .iter()
-            .map(|t| (t["parent_frame_id"].as_str().unwrap(), t["child_frame_id"].as_str().unwrap()))
+            .map(|t| {
+                (
+                    t["parent_frame_id"].as_str().unwrap(),
+                    t["child_frame_id"].as_str().unwrap(),
+                )
+            })
             .collect();
         assert_eq!(frames, [("world", "link1"), ("link1", "link2"), ("link2", "ee")]);
         assert_eq!(num(&chain[0]["rotation"]["z"]), (0.5 * r.q[0]).sin());
         assert_eq!(num(&chain[1]["rotation"]["w"]), (0.5 * r.q[1]).cos());
         assert_eq!(num(&chain[1]["translation"]["x"]), l1);
         let ns = (r.t_s * 1e9).round() as u64;
-        assert_eq!(chain[0]["timestamp"]["sec"].as_u64().unwrap() * 1_000_000_000 + chain[0]["timestamp"]["nsec"].as_u64().unwrap(), ns);
+        assert_eq!(
+            chain[0]["timestamp"]["sec"].as_u64().unwrap() * 1_000_000_000
+                + chain[0]["timestamp"]["nsec"].as_u64().unwrap(),
+            ns
+        );
     }
     let scene = log::read_topic(&p1, topics::SCENE).unwrap();
     let entities = scene[0]["entities"].as_array().unwrap();
     let ids: Vec<&str> = entities.iter().map(|e| e["id"].as_str().unwrap()).collect();
     assert_eq!(ids, ["link1", "link2", "ee", "desired_path"]);
     assert_eq!(entities[0]["frame_id"], "link1");
-    assert_eq!(entities[3]["lines"][0]["points"].as_array().unwrap().len(), log::PATH_POINTS);
+    assert_eq!(
+        entities[3]["lines"][0]["points"].as_array().unwrap().len(),
+        log::PATH_POINTS
+    );
     let events = log::read_topic(&p1, topics::EVENTS).unwrap();
     for (e, (t, kind, detail)) in events.iter().zip(&got.events) {
-        assert_eq!((num(&e["t"]), e["kind"].as_str().unwrap(), e["detail"].as_str().unwrap()), (*t, kind.as_str(), detail.as_str()));
+        assert_eq!(
+            (num(&e["t"]), e["kind"].as_str().unwrap(), e["detail"].as_str().unwrap()),
+            (*t, kind.as_str(), detail.as_str())
+        );
     }
 
     // One record in three: records 0, 3, 6, …
@@ -197,7 +221,10 @@ fn the_log_holds_every_record_exactly() {
 
 #[test]
 fn the_same_run_gives_the_same_bytes() {
-    let mut sc = short_paper();
+    // 4000 control instants, so that the file spans several chunks.
+    let mut sc = Scenario::paper();
+    sc.timing.duration_s = 4.0;
+    sc.timing.control_period_s = 0.001;
     // An event, so that /events is part of the comparison.
     sc.events.push(EventFile::AttachPayload {
         t_s: 0.5,
@@ -216,8 +243,14 @@ fn the_same_run_gives_the_same_bytes() {
             std::fs::read(&p).unwrap()
         })
         .collect();
-    assert!(files[0].len() > 10_000);
-    assert!(files[0] == files[1], "two runs of the same scenario wrote different files");
+    assert!(
+        files[0] == files[1],
+        "two runs of the same scenario wrote different files"
+    );
+    let info = log::inspect(&tmp("same-a")).unwrap();
+    assert!(info.problems.is_empty(), "{:?}", info.problems);
+    assert!(info.chunks > 1, "{} chunk(s)", info.chunks);
+    assert_eq!(info.channel(topics::TF).unwrap().messages, 4000);
     let events = log::read_topic(&tmp("same-a"), topics::EVENTS).unwrap();
     assert!(events.iter().any(|e| e["kind"] == "attach_payload"), "{events:?}");
 }
@@ -231,7 +264,11 @@ fn a_diverged_run_still_gives_a_valid_log() {
     let mut got = Collect::default();
     let out = run_scenario(&sc, Scheme::Xd, &mut [&mut got, &mut sink], None).unwrap();
     drop(sink);
-    assert!(out.divergence.is_some(), "η = 50 was meant to diverge: {:?}", out.summary);
+    assert!(
+        out.divergence.is_some(),
+        "η = 50 was meant to diverge: {:?}",
+        out.summary
+    );
     let info = log::inspect(&p).unwrap();
     assert!(info.problems.is_empty(), "{:?}", info.problems);
     assert_eq!(info.summary().unwrap()["diverged"], "true");
@@ -258,7 +295,10 @@ fn a_log_dropped_without_finish_is_still_valid() {
     assert!(info.summary().is_none());
     assert!(info.metadata.contains_key("incomplete"));
     assert_eq!(info.problems, ["the log was closed before the end of the run"]);
-    assert_eq!(info.channel(topics::JOINT_STATE).unwrap().messages, got.records.len().div_ceil(2) as u64);
+    assert_eq!(
+        info.channel(topics::JOINT_STATE).unwrap().messages,
+        got.records.len().div_ceil(2) as u64
+    );
     // The summary section (statistics and chunk index) is written, so indexed readers work.
     let bytes = std::fs::read(&p).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
@@ -267,11 +307,34 @@ fn a_log_dropped_without_finish_is_still_valid() {
 }
 
 #[test]
+fn a_write_error_reaches_the_runner() {
+    let full = Path::new("/dev/full");
+    if !full.exists() {
+        return;
+    }
+    let sc = short_paper();
+    // The error shows when the sink is created, or else during the run or at its end.
+    let err = match McapSink::create(full, &sc, Scheme::Tau, 1) {
+        Err(e) => e,
+        Ok(mut sink) => run_scenario(&sc, Scheme::Tau, &mut [&mut sink], None).expect_err("/dev/full takes no data"),
+    };
+    let text = format!("{err:#}");
+    assert!(text.contains("/dev/full") && text.contains("No space left"), "{text}");
+}
+
+#[test]
 fn the_recorded_rapier_version_is_the_locked_one() {
     let lock = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.lock")).unwrap();
-    let at = lock.find("name = \"rapier2d-f64\"\nversion = \"").expect("rapier2d-f64 in Cargo.lock");
+    let at = lock
+        .find("name = \"rapier2d-f64\"\nversion = \"")
+        .expect("rapier2d-f64 in Cargo.lock");
     let rest = &lock[at..];
-    let version = rest.lines().nth(1).unwrap().trim_start_matches("version = ").trim_matches('"');
+    let version = rest
+        .lines()
+        .nth(1)
+        .unwrap()
+        .trim_start_matches("version = ")
+        .trim_matches('"');
     assert_eq!(version, log::RAPIER2D_VERSION, "update armlab::log::RAPIER2D_VERSION");
 }
 
@@ -286,62 +349,71 @@ fn bad_arguments_are_refused() {
     assert!(log::inspect(&junk).is_err());
 }
 
-/// Cost of logging in the control loop at 1 kHz control (run with `--ignored --nocapture`).
+/// Cost of logging to the control loop, at 1 kHz and at the paper's 100 Hz control, one record
+/// logged per control instant (run with `--ignored --nocapture`; best of 5, interleaved, so that
+/// load from elsewhere hits both alike).
 #[test]
 #[ignore]
-fn logging_cost_at_1khz() {
-    let mut sc = Scenario::paper();
-    sc.timing.duration_s = 20.0;
-    sc.timing.control_period_s = 0.001;
-    let best = |with_log: bool| {
-        (0..5)
-            .map(|_| {
-                let p = tmp("cost");
-                let t0 = std::time::Instant::now();
-                if with_log {
-                    let mut sink = McapSink::create(&p, &sc, Scheme::Tau, 1).unwrap();
-                    run_scenario(&sc, Scheme::Tau, &mut [&mut sink], None).unwrap();
-                } else {
-                    run_scenario(&sc, Scheme::Tau, &mut [], None).unwrap();
-                }
-                t0.elapsed().as_secs_f64()
-            })
-            .fold(f64::INFINITY, f64::min)
-    };
-    let steps = sc.timing.duration_s / sc.timing.control_period_s;
-    let (bare, logged) = (best(false), best(true));
-    println!(
-        "per control step: {:.2} µs bare, {:.2} µs logged, +{:.1}%",
-        bare / steps * 1e6,
-        logged / steps * 1e6,
-        100.0 * (logged / bare - 1.0)
-    );
+fn logging_cost() {
+    for period in [0.001, 0.01] {
+        let mut sc = Scenario::paper();
+        sc.timing.duration_s = 20.0;
+        sc.timing.control_period_s = period;
+        let steps = sc.timing.duration_s / period;
+        let p = tmp("cost");
+        let run = |with_log: bool| {
+            let t0 = std::time::Instant::now();
+            if with_log {
+                let mut sink = McapSink::create(&p, &sc, Scheme::Tau, 1).unwrap();
+                run_scenario(&sc, Scheme::Tau, &mut [&mut sink], None).unwrap();
+            } else {
+                run_scenario(&sc, Scheme::Tau, &mut [], None).unwrap();
+            }
+            t0.elapsed().as_secs_f64() / steps * 1e6
+        };
+        let (mut bare, mut logged) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..5 {
+            bare = bare.min(run(false));
+            logged = logged.min(run(true));
+        }
+        println!(
+            "control at {:.0} Hz: {bare:.2} µs per control step bare, {logged:.2} µs logged, +{:.1}%",
+            1.0 / period,
+            100.0 * (logged / bare - 1.0)
+        );
+    }
 }
 
-/// Writer-thread throughput and the cost of `record` alone (run with `--ignored --nocapture`).
+/// The cost of a `record` call, and the writer thread's throughput when the control loop outruns
+/// it (run with `--ignored --nocapture`).
 #[test]
 #[ignore]
-fn writer_throughput() {
+fn record_cost_and_writer_throughput() {
     let mut sc = Scenario::paper();
     sc.timing.duration_s = 20.0;
     sc.timing.control_period_s = 0.001;
     let mut got = Collect::default();
     run_scenario(&sc, Scheme::Tau, &mut [&mut got], None).unwrap();
-    let m: usize = std::env::var("XN").ok().and_then(|s| s.parse().ok()).unwrap_or(4000); got.records.truncate(m);
     let n = got.records.len();
     let p = tmp("throughput");
     let mut sink = McapSink::create(&p, &sc, Scheme::Tau, 1).unwrap();
+    // The first CHANNEL_CAPACITY records fit in the channel whatever the writer does.
+    let head = log::CHANNEL_CAPACITY;
     let t0 = std::time::Instant::now();
-    for r in &got.records {
+    for r in &got.records[..head] {
         sink.record(r).unwrap();
     }
-    let sent = t0.elapsed().as_secs_f64();
-    sink.finish(&got.summary.clone().unwrap()).unwrap();
+    let per_call = t0.elapsed().as_secs_f64() / head as f64;
+    for r in &got.records[head..] {
+        sink.record(r).unwrap();
+    }
+    sink.finish(got.summary.as_ref().unwrap()).unwrap();
     let total = t0.elapsed().as_secs_f64();
     println!(
-        "{n} records: send loop {:.2} µs/record, writer {:.2} µs/record, {} bytes",
-        sent / n as f64 * 1e6,
+        "record(): {:.3} µs per call; writer: {:.2} µs per record when saturated; {} records in {} bytes",
+        per_call * 1e6,
         total / n as f64 * 1e6,
+        n,
         std::fs::metadata(&p).unwrap().len()
     );
 }

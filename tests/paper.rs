@@ -6,7 +6,9 @@ use armlab::metrics::Summary;
 use armlab::scenario::Scenario;
 
 fn by_scheme(rows: &[Summary], s: Scheme) -> &Summary {
-    rows.iter().find(|r| r.scheme == s.name()).expect("every scheme ran")
+    rows.iter()
+        .find(|r| r.scheme == s.name())
+        .expect("every scheme ran")
 }
 
 #[test]
@@ -15,7 +17,11 @@ fn every_nn_scheme_beats_computed_torque_on_paper_scenario() {
     let ct = by_scheme(&rows, Scheme::Ct).rms_error_late_m;
     for s in Scheme::NN {
         let r = by_scheme(&rows, s);
-        println!("{s}: late RMS {:.4} mm vs ct {:.4} mm", r.rms_error_late_m * 1e3, ct * 1e3);
+        println!(
+            "{s}: late RMS {:.4} mm vs ct {:.4} mm",
+            r.rms_error_late_m * 1e3,
+            ct * 1e3
+        );
         assert!(!r.diverged);
         // Claim 1: every scheme beats the uncompensated controller. Measured ≥ 700× better; 10×
         // is the bar that a scheme which merely "runs" would not clear.
@@ -28,7 +34,11 @@ fn oracle_is_at_least_ten_times_better_than_computed_torque() {
     let sc = Scenario::paper();
     let ct = summarize(&sc, Scheme::Ct);
     let oracle = summarize(&sc, Scheme::Oracle);
-    println!("ct {:.4} mm, oracle {:.4} mm", ct.rms_error_late_m * 1e3, oracle.rms_error_late_m * 1e3);
+    println!(
+        "ct {:.4} mm, oracle {:.4} mm",
+        ct.rms_error_late_m * 1e3,
+        oracle.rms_error_late_m * 1e3
+    );
     // The oracle's residual is the 10 ms zero-order hold and rapier's integration, not the model.
     assert!(oracle.rms_error_late_m * 10.0 < ct.rms_error_late_m);
 }
@@ -39,9 +49,18 @@ fn phi_x_has_the_smallest_magnitude_of_the_four_outputs() {
     // Φ_f in N, Φ_u in m/s², Φ_x in m. Ideally Φ_x = K_P⁻¹ Φ_u, 100× smaller than Φ_u.
     let rows = compare(&Scenario::paper());
     let phi = |s| by_scheme(&rows, s).rms_phi;
-    println!("RMS Φ: tau {:.4}, force {:.4}, u {:.4}, xd {:.5}", phi(Scheme::Tau), phi(Scheme::Force), phi(Scheme::U), phi(Scheme::Xd));
+    println!(
+        "RMS Φ: tau {:.4}, force {:.4}, u {:.4}, xd {:.5}",
+        phi(Scheme::Tau),
+        phi(Scheme::Force),
+        phi(Scheme::U),
+        phi(Scheme::Xd)
+    );
     for s in [Scheme::Tau, Scheme::Force, Scheme::U] {
-        assert!(phi(Scheme::Xd) < phi(s) / 10.0, "Φ_x is not the smallest against {s}");
+        assert!(
+            phi(Scheme::Xd) < phi(s) / 10.0,
+            "Φ_x is not the smallest against {s}"
+        );
     }
     // And Φ_x ≈ K_P⁻¹ Φ_u within a factor 2 (the networks learn separately).
     let ratio = phi(Scheme::U) / phi(Scheme::Xd) / 100.0;
@@ -58,8 +77,14 @@ fn at_a_shared_learning_rate_error_falls_from_scheme_one_to_four() {
     for s in Scheme::NN {
         sc.controller.nn.eta.set(s, eta);
     }
-    let late: Vec<f64> = Scheme::NN.iter().map(|&s| summarize(&sc, s).rms_error_late_m).collect();
-    println!("late RMS at η = {eta}: {:?} mm", late.iter().map(|x| x * 1e3).collect::<Vec<_>>());
+    let late: Vec<f64> = Scheme::NN
+        .iter()
+        .map(|&s| summarize(&sc, s).rms_error_late_m)
+        .collect();
+    println!(
+        "late RMS at η = {eta}: {:?} mm",
+        late.iter().map(|x| x * 1e3).collect::<Vec<_>>()
+    );
     for w in late.windows(2) {
         assert!(w[1] < w[0], "order broken: {late:?}");
     }
@@ -84,15 +109,33 @@ fn rapier_and_rk4_plants_agree_closed_loop_to_well_under_the_mass_error_effect()
     let late = |rapier: bool| {
         let mut c = sc.controller(Scheme::Ct);
         let out = if rapier {
-            run(&mut sc.rapier_plant(), &mut c, traj.as_ref(), &sc.run_config(), &mut [], None)
+            run(
+                &mut sc.rapier_plant(),
+                &mut c,
+                traj.as_ref(),
+                &sc.run_config(),
+                &mut [],
+                None,
+            )
         } else {
             let mut p = AnalyticArm::new(sc.arm_spec()).unwrap();
-            run(&mut p, &mut c, traj.as_ref(), &sc.run_config(), &mut [], None)
+            run(
+                &mut p,
+                &mut c,
+                traj.as_ref(),
+                &sc.run_config(),
+                &mut [],
+                None,
+            )
         };
         out.unwrap().summary.rms_error_late_m
     };
     let (r, a) = (late(true), late(false));
-    println!("ct late RMS: rapier {:.5} mm, RK4 {:.5} mm", r * 1e3, a * 1e3);
+    println!(
+        "ct late RMS: rapier {:.5} mm, RK4 {:.5} mm",
+        r * 1e3,
+        a * 1e3
+    );
     // The 10% mass error causes ~8 mm; the engines' integration gap must be under 1% of it.
     assert!((r - a).abs() < 0.01 * a);
 }

@@ -1,7 +1,9 @@
 //! The rapier plant proven against the analytic model, and the analytic model against physics.
 
 use armlab::model::{Arm, VecN, paper_arm};
-use armlab::plant::{AnalyticArm, ArmSpec, JointFriction, Payload, Plant, RapierArm, RapierSettings};
+use armlab::plant::{
+    AnalyticArm, ArmSpec, JointFriction, Payload, Plant, RapierArm, RapierSettings,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -66,7 +68,10 @@ fn rapier_acceleration_matches_analytic_forward_dynamics_at_random_states() {
     println!("worst relative acceleration error: {worst:.3e}");
     // O(dt) with |q̈| up to ~1e3 rad/s² and |q̇| ≤ 6: the velocity moves by ≤ 1e-2 in one step,
     // which changes the centrifugal terms by ~1e-3 relative at worst.
-    assert!(worst < 2e-3, "rapier's acceleration departs from D⁻¹(τ − h) by {worst:.3e}");
+    assert!(
+        worst < 2e-3,
+        "rapier's acceleration departs from D⁻¹(τ − h) by {worst:.3e}"
+    );
 }
 
 #[test]
@@ -75,17 +80,25 @@ fn rapier_plant_matches_rk4_open_loop_and_gap_shrinks_with_substep() {
     let g4_1 = open_loop_gap(4, 1.0);
     let g1_2 = open_loop_gap(1, 2.0);
     let g4_2 = open_loop_gap(4, 2.0);
-    println!("h = 1 ms: 1 s {g1_1:.3e}, 2 s {g1_2:.3e}; h = 0.25 ms: 1 s {g4_1:.3e}, 2 s {g4_2:.3e}");
+    println!(
+        "h = 1 ms: 1 s {g1_1:.3e}, 2 s {g1_2:.3e}; h = 0.25 ms: 1 s {g4_1:.3e}, 2 s {g4_2:.3e}"
+    );
     // Semi-implicit Euler is first order in h: 4 substeps should cut the gap about 4×. Allow 2.5–6×
     // for the higher-order terms and the phase of the torque profile.
     for (coarse, fine) in [(g1_1, g4_1), (g1_2, g4_2)] {
         let ratio = coarse / fine;
-        assert!((2.5..6.0).contains(&ratio), "gap ratio {ratio:.2} is not first order");
+        assert!(
+            (2.5..6.0).contains(&ratio),
+            "gap ratio {ratio:.2} is not first order"
+        );
     }
     // Measured: 3.7e-3 rad over 2 s at h = 1 ms, 9.4e-4 at 0.25 ms (the notes found ≈ 4e-3 rad
     // per ms of h with gravity off). Bounds at 1.6× the measurement: loose enough for another
     // libm, tight enough that a wrong mass or a missed torque (≫ 1e-2 rad) fails.
-    assert!(g1_2 < 6e-3 && g4_2 < 1.5e-3, "open-loop gap {g1_2:.3e} / {g4_2:.3e}");
+    assert!(
+        g1_2 < 6e-3 && g4_2 < 1.5e-3,
+        "open-loop gap {g1_2:.3e} / {g4_2:.3e}"
+    );
     assert!(g1_1 <= g1_2 && g4_1 <= g4_2);
 }
 
@@ -201,7 +214,11 @@ fn joint_limit_holds_a_driven_joint_with_bounded_overshoot() {
     }
     println!("worst excess over |q̇|·dt: {worst_excess:.3e}");
     assert!(worst_excess <= 0.0);
-    assert!((plant.q()[0] - limit).abs() < 1e-3, "did not rest on the limit: q = {}", plant.q()[0]);
+    assert!(
+        (plant.q()[0] - limit).abs() < 1e-3,
+        "did not rest on the limit: q = {}",
+        plant.q()[0]
+    );
     assert!(plant.qd()[0].abs() < 1e-3);
 }
 

@@ -23,9 +23,16 @@ fn in_the_payload_step_scenarios_every_nn_scheme_ends_below_computed_torque() {
         let ct = summarize(&sc, Scheme::Ct).rms_error_late_m;
         for s in Scheme::NN {
             let r = summarize(&sc, s);
-            println!("{f} {s}: late {:.4} mm vs ct {:.4} mm", r.rms_error_late_m * 1e3, ct * 1e3);
+            println!(
+                "{f} {s}: late {:.4} mm vs ct {:.4} mm",
+                r.rms_error_late_m * 1e3,
+                ct * 1e3
+            );
             // Measured ≥ 25× better; demand 5×, so a scheme that merely survives the step fails.
-            assert!(!r.diverged && r.rms_error_late_m < ct / 5.0, "{f}: {s} does not beat ct");
+            assert!(
+                !r.diverged && r.rms_error_late_m < ct / 5.0,
+                "{f}: {s} does not beat ct"
+            );
         }
     }
 }
@@ -40,7 +47,11 @@ fn the_payload_changes_the_plant_the_controller_sees() {
     without.events.clear();
     let a = summarize(&with, Scheme::Ct).rms_error_late_m;
     let b = summarize(&without, Scheme::Ct).rms_error_late_m;
-    println!("ct late error with payload {:.3} mm, without {:.3} mm", a * 1e3, b * 1e3);
+    println!(
+        "ct late error with payload {:.3} mm, without {:.3} mm",
+        a * 1e3,
+        b * 1e3
+    );
     assert!((a / b - 1.0).abs() > 0.5);
 }
 
@@ -51,8 +62,16 @@ fn joint_limit_is_respected_under_every_controller() {
     for s in Scheme::ALL {
         let mut rec = Recorder::default();
         run_scenario(&sc, s, &mut [&mut rec], None).unwrap();
-        let worst = rec.records.iter().map(|r| r.q[0] - upper).fold(f64::MIN, f64::max);
-        let fastest = rec.records.iter().map(|r| r.qd[0].abs()).fold(0.0, f64::max);
+        let worst = rec
+            .records
+            .iter()
+            .map(|r| r.q[0] - upper)
+            .fold(f64::MIN, f64::max);
+        let fastest = rec
+            .records
+            .iter()
+            .map(|r| r.qd[0].abs())
+            .fold(0.0, f64::max);
         println!("{s}: q1 passes the limit by at most {worst:.2e} rad (|q̇1| ≤ {fastest:.2})");
         // rapier's overshoot is about |q̇|·h with h = 0.25 ms; allow |q̇|max · 1 ms.
         assert!(worst <= fastest * 1e-3 + 1e-9, "{s}: overshoot {worst}");
@@ -63,10 +82,24 @@ fn joint_limit_is_respected_under_every_controller() {
 
 #[test]
 fn unmodelled_friction_raises_computed_torque_error_with_its_level() {
-    let base = Scenario::parse(armlab::scenario::PAPER_TOML, "paper", &["timing.duration_s=16.0".into()]).unwrap();
+    let base = Scenario::parse(
+        armlab::scenario::PAPER_TOML,
+        "paper",
+        &["timing.duration_s=16.0".into()],
+    )
+    .unwrap();
     let e = |sc: &Scenario| summarize(sc, Scheme::Ct).rms_error_late_m;
-    let (e0, e1, e2) = (e(&base), e(&load("scenarios/robustness/coulomb_0p5.toml")), e(&load("scenarios/robustness/coulomb_2.toml")));
-    println!("ct late error: no friction {:.3} mm, 0.5 N·m {:.3} mm, 2 N·m {:.3} mm", e0 * 1e3, e1 * 1e3, e2 * 1e3);
+    let (e0, e1, e2) = (
+        e(&base),
+        e(&load("scenarios/robustness/coulomb_0p5.toml")),
+        e(&load("scenarios/robustness/coulomb_2.toml")),
+    );
+    println!(
+        "ct late error: no friction {:.3} mm, 0.5 N·m {:.3} mm, 2 N·m {:.3} mm",
+        e0 * 1e3,
+        e1 * 1e3,
+        e2 * 1e3
+    );
     assert!(e0 < e1 && e1 < e2);
 }
 
@@ -74,12 +107,23 @@ fn unmodelled_friction_raises_computed_torque_error_with_its_level() {
 fn coarse_physics_moves_computed_torque_error_by_less_than_the_model_error_does() {
     // The engine's integration error at h = 5 ms is small next to the 10% mass error: ct's late
     // error changes by under 10%, while the oracle's (no model error) grows several-fold.
-    let base = Scenario::parse(armlab::scenario::PAPER_TOML, "paper", &["timing.duration_s=16.0".into()]).unwrap();
+    let base = Scenario::parse(
+        armlab::scenario::PAPER_TOML,
+        "paper",
+        &["timing.duration_s=16.0".into()],
+    )
+    .unwrap();
     let coarse = load("scenarios/robustness/coarse_physics.toml");
     let ct = |sc: &Scenario| summarize(sc, Scheme::Ct).rms_error_late_m;
     let oracle = |sc: &Scenario| summarize(sc, Scheme::Oracle).rms_error_late_m;
     let (a, b) = (ct(&base), ct(&coarse));
-    println!("ct: fine {:.3} mm, coarse {:.3} mm; oracle: fine {:.4} mm, coarse {:.4} mm", a * 1e3, b * 1e3, oracle(&base) * 1e3, oracle(&coarse) * 1e3);
+    println!(
+        "ct: fine {:.3} mm, coarse {:.3} mm; oracle: fine {:.4} mm, coarse {:.4} mm",
+        a * 1e3,
+        b * 1e3,
+        oracle(&base) * 1e3,
+        oracle(&coarse) * 1e3
+    );
     assert!((b / a - 1.0).abs() < 0.1);
     assert!(oracle(&coarse) > 1.2 * oracle(&base));
 }

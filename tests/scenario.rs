@@ -20,7 +20,9 @@ fn edit(from: &str, to: &str) -> String {
 fn every_shipped_scenario_validates() {
     let mut n = 0;
     for dir in ["scenarios", "scenarios/robustness"] {
-        let Ok(entries) = std::fs::read_dir(dir) else { continue };
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
         for e in entries {
             let p = e.unwrap().path();
             if p.extension().is_some_and(|x| x == "toml") {
@@ -36,13 +38,23 @@ fn every_shipped_scenario_validates() {
 fn syntax_error_names_file_line_and_column() {
     let msg = refuse(&edit("seed = 1", "seed = = 1"), &[]);
     assert!(msg.starts_with("bad.toml:"), "{msg}");
-    let line = PAPER_TOML.lines().position(|l| l.starts_with("seed")).unwrap() + 1;
+    let line = PAPER_TOML
+        .lines()
+        .position(|l| l.starts_with("seed"))
+        .unwrap()
+        + 1;
     assert!(msg.contains(&format!(":{line}:")), "{msg}");
 }
 
 #[test]
 fn unknown_key_is_refused_by_name() {
-    let msg = refuse(&edit("gravity_mps2 = 9.81", "gravity_mps2 = 9.81\ngravity_typo = 1.0"), &[]);
+    let msg = refuse(
+        &edit(
+            "gravity_mps2 = 9.81",
+            "gravity_mps2 = 9.81\ngravity_typo = 1.0",
+        ),
+        &[],
+    );
     assert!(msg.contains("gravity_typo"), "{msg}");
     let msg = refuse(PAPER_TOML, &["arm.nonsense=3"]);
     assert!(msg.contains("nonsense"), "{msg}");
@@ -51,20 +63,46 @@ fn unknown_key_is_refused_by_name() {
 #[test]
 fn wrong_type_names_the_key_and_the_expectation() {
     let msg = refuse(&edit("seed = 1", "seed = \"one\""), &[]);
-    assert!(msg.contains("bad.toml:") && msg.contains("key `seed`") && msg.contains("u64"), "{msg}");
+    assert!(
+        msg.contains("bad.toml:") && msg.contains("key `seed`") && msg.contains("u64"),
+        "{msg}"
+    );
     let msg = refuse(PAPER_TOML, &["timing.duration_s=long"]);
-    assert!(msg.contains("timing.duration_s") && msg.contains("f64"), "{msg}");
+    assert!(
+        msg.contains("timing.duration_s") && msg.contains("f64"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn out_of_range_values_are_refused_with_key_and_expectation() {
     let cases: &[(&[&str], &str, &str)] = &[
-        (&["arm.masses_kg=[-0.8, 2.4]"], "arm.masses_kg[0]", "positive mass"),
-        (&["arm.lengths_m=[1.0, 0.0]"], "arm.lengths_m[1]", "positive length"),
-        (&["timing.physics_dt_s=0"], "timing.physics_dt_s", "positive time"),
-        (&["timing.control_period_s=0.0105"], "timing.control_period_s", "whole multiple"),
+        (
+            &["arm.masses_kg=[-0.8, 2.4]"],
+            "arm.masses_kg[0]",
+            "positive mass",
+        ),
+        (
+            &["arm.lengths_m=[1.0, 0.0]"],
+            "arm.lengths_m[1]",
+            "positive length",
+        ),
+        (
+            &["timing.physics_dt_s=0"],
+            "timing.physics_dt_s",
+            "positive time",
+        ),
+        (
+            &["timing.control_period_s=0.0105"],
+            "timing.control_period_s",
+            "whole multiple",
+        ),
         (&["arm.q0_rad=[0.3, 0.0]"], "arm.q0_rad", "singular"),
-        (&["controller.nn.alpha=1.5"], "controller.nn.alpha", "momentum"),
+        (
+            &["controller.nn.alpha=1.5"],
+            "controller.nn.alpha",
+            "momentum",
+        ),
     ];
     for (o, key, expect) in cases {
         let msg = refuse(PAPER_TOML, o);
@@ -77,7 +115,10 @@ fn out_of_range_values_are_refused_with_key_and_expectation() {
 fn event_after_the_end_of_the_run_is_refused() {
     let text = format!("{PAPER_TOML}\n[[events]]\nkind = \"freeze_learning\"\nt_s = 9.0\n");
     let msg = refuse(&text, &[]);
-    assert!(msg.contains("events[0].t_s") && msg.contains("within the run"), "{msg}");
+    assert!(
+        msg.contains("events[0].t_s") && msg.contains("within the run"),
+        "{msg}"
+    );
 }
 
 #[test]

@@ -15,7 +15,11 @@ fn results_without_wall_time(out: &armlab::sweep::SweepOutput) -> Vec<(usize, St
             let mut s = r.summary.clone();
             s.wall_s = 0.0;
             s.steps_per_s = 0.0;
-            (r.case.index, r.case.scheme.to_string(), serde_json::to_string(&s).unwrap())
+            (
+                r.case.index,
+                r.case.scheme.to_string(),
+                serde_json::to_string(&s).unwrap(),
+            )
         })
         .collect()
 }
@@ -27,13 +31,22 @@ fn sweep_table_is_identical_for_one_and_two_threads_and_for_merged_shards() {
     let one = sweep.run(1, 0, 1, &|| {});
     let two = sweep.run(2, 0, 1, &|| {});
     assert_eq!(table(&one), table(&two));
-    assert_eq!(results_without_wall_time(&one), results_without_wall_time(&two));
+    assert_eq!(
+        results_without_wall_time(&one),
+        results_without_wall_time(&two)
+    );
     // Three interleaved shards, merged out of order.
-    let shards: Vec<_> = [2, 0, 1].iter().map(|&i| sweep.run(1, i, 3, &|| {})).collect();
+    let shards: Vec<_> = [2, 0, 1]
+        .iter()
+        .map(|&i| sweep.run(1, i, 3, &|| {}))
+        .collect();
     assert!(shards.iter().all(|s| s.results.len() == 4));
     let merged = merge(shards).unwrap();
     assert_eq!(table(&merged), table(&one));
-    assert_eq!(results_without_wall_time(&merged), results_without_wall_time(&one));
+    assert_eq!(
+        results_without_wall_time(&merged),
+        results_without_wall_time(&one)
+    );
 }
 
 #[test]
