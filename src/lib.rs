@@ -21,6 +21,6 @@ pub mod nn;
 pub mod plant;
 pub mod report;
 pub mod scenario;
-pub mod sweep;
 pub mod sim;
+pub mod sweep;
 pub mod trajectory;

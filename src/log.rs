@@ -135,17 +135,26 @@ pub struct McapSink<const N: usize = LINKS> {
     batch: Vec<Record<N>>,
     thread: Option<JoinHandle<anyhow::Result<()>>>,
     log_every: usize,
+    /// The last record that thinning skipped, kept in case the run diverges on it.
+    skipped: Option<Record<N>>,
     k: usize,
 }
 
 impl McapSink<LINKS> {
     /// Create `path` and start logging a run of `scheme` on `scenario`, one record in `log_every`.
-    pub fn create(path: &Path, scenario: &Scenario, scheme: Scheme, log_every: usize) -> anyhow::Result<Self> {
+    pub fn create(
+        path: &Path,
+        scenario: &Scenario,
+        scheme: Scheme,
+        log_every: usize,
+    ) -> anyhow::Result<Self> {
         let traj = scenario.trajectory();
         let duration = scenario.timing.duration_s;
         let path_xy = (0..PATH_POINTS)
             .map(|i| {
-                let x = traj.sample(duration * i as f64 / (PATH_POINTS - 1) as f64).x;
+                let x = traj
+                    .sample(duration * i as f64 / (PATH_POINTS - 1) as f64)
+                    .x;
                 [x[0], x[1]]
             })
             .collect();
@@ -170,7 +179,10 @@ impl McapSink<LINKS> {
                     ("scenario", scenario.name.clone()),
                     ("scheme", scheme.name().into()),
                     ("log_every", log_every.to_string()),
-                    ("control_period_s", scenario.timing.control_period_s.to_string()),
+                    (
+                        "control_period_s",
+                        scenario.timing.control_period_s.to_string(),
+                    ),
                 ],
             ),
         ];
@@ -189,7 +201,8 @@ impl<const N: usize> McapSink<N> {
         if log_every == 0 {
             bail!("log_every must be at least 1");
         }
-        let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let file =
+            File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let out = LogWriter::new(BufWriter::with_capacity(1 << 16, file), &setup)
             .with_context(|| format!("cannot start the MCAP log {}", path.display()))?;
         let slots = CHANNEL_CAPACITY / BATCH;
@@ -207,6 +220,7 @@ impl<const N: usize> McapSink<N> {
             batch: Vec::with_capacity(BATCH),
             thread: Some(thread),
             log_every,
+            skipped: None,
             k: 0,
         })
     }
@@ -241,7 +255,10 @@ impl<const N: usize> McapSink<N> {
         if self.batch.is_empty() {
             return Ok(());
         }
-        let next = self.spare.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH));
+        let next = self
+            .spare
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(BATCH));
         let full = std::mem::replace(&mut self.batch, next);
         self.send(Msg::Records(full))
     }
@@ -249,7 +266,11 @@ impl<const N: usize> McapSink<N> {
     /// Hand over the last records, close the channel and wait for the writer thread, which
     /// finalises the file.
     fn close(&mut self) -> anyhow::Result<()> {
-        let flushed = if self.tx.is_some() { self.flush_batch() } else { Ok(()) };
+        let flushed = if self.tx.is_some() {
+            self.flush_batch()
+        } else {
+            Ok(())
+        };
         self.tx = None;
         let Some(thread) = self.thread.take() else {
             return flushed;
@@ -272,8 +293,10 @@ impl<const N: usize> Sink<N> for McapSink<N> {
             return self.send_closed();
         }
         if !k.is_multiple_of(self.log_every) {
+            self.skipped = Some(*rec);
             return Ok(());
         }
+        self.skipped = None;
         self.batch.push(*rec);
         if self.batch.len() >= BATCH {
             self.flush_batch()
@@ -283,6 +306,12 @@ impl<const N: usize> Sink<N> for McapSink<N> {
     }
 
     fn event(&mut self, t_s: f64, kind: &str, detail: &str) -> anyhow::Result<()> {
+        // The state a run diverged in is always logged, even when thinning skipped it.
+        if kind == "diverged"
+            && let Some(rec) = self.skipped.take()
+        {
+            self.batch.push(rec);
+        }
         // Records before the event go first, so that the file keeps the run's order.
         self.flush_batch()?;
         self.send(Msg::Event {
@@ -317,7 +346,11 @@ impl<const N: usize> Drop for McapSink<N> {
 /// Nanoseconds of a time in s, as MCAP log times.
 fn nanos(t_s: f64) -> u64 {
     let ns = (t_s * 1e9).round();
-    if ns.is_finite() && ns > 0.0 { ns as u64 } else { 0 }
+    if ns.is_finite() && ns > 0.0 {
+        ns as u64
+    } else {
+        0
+    }
 }
 
 /// A JSON text being built by hand, for the per-record messages (serde's field-by-field calls
@@ -565,24 +598,25 @@ impl<const N: usize> LogWriter<N> {
     fn scene(&self, path_xy: &[[f64; 2]]) -> Value {
         let zero_pose = json!({"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}});
         let pose_at = |x: f64| json!({"position": {"x": x, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}});
-        let entity = |frame: &str, id: &str, cubes: Vec<Value>, spheres: Vec<Value>, lines: Vec<Value>| {
-            json!({
-                "timestamp": {"sec": 0, "nsec": 0},
-                "frame_id": frame,
-                "id": id,
-                "lifetime": {"sec": 0, "nsec": 0},
-                "frame_locked": true,
-                "metadata": [],
-                "arrows": [],
-                "cubes": cubes,
-                "spheres": spheres,
-                "cylinders": [],
-                "lines": lines,
-                "triangles": [],
-                "texts": [],
-                "models": [],
-            })
-        };
+        let entity =
+            |frame: &str, id: &str, cubes: Vec<Value>, spheres: Vec<Value>, lines: Vec<Value>| {
+                json!({
+                    "timestamp": {"sec": 0, "nsec": 0},
+                    "frame_id": frame,
+                    "id": id,
+                    "lifetime": {"sec": 0, "nsec": 0},
+                    "frame_locked": true,
+                    "metadata": [],
+                    "arrows": [],
+                    "cubes": cubes,
+                    "spheres": spheres,
+                    "cylinders": [],
+                    "lines": lines,
+                    "triangles": [],
+                    "texts": [],
+                    "models": [],
+                })
+            };
         let link_color = json!({"r": 0.27, "g": 0.51, "b": 0.71, "a": 1.0});
         let joint_color = json!({"r": 0.2, "g": 0.2, "b": 0.2, "a": 1.0});
         let mut entities = Vec::new();
@@ -614,9 +648,15 @@ impl<const N: usize> LogWriter<N> {
     }
 
     /// The thread's loop: write messages until the channel closes, then finalise the file.
-    fn run(mut self, rx: Receiver<Msg<N>>, spare: SyncSender<Vec<Record<N>>>) -> anyhow::Result<()> {
+    fn run(
+        mut self,
+        rx: Receiver<Msg<N>>,
+        spare: SyncSender<Vec<Record<N>>>,
+    ) -> anyhow::Result<()> {
         let mut finished = false;
-        let result = rx.iter().try_for_each(|msg| self.handle(msg, &mut finished, &spare));
+        let result = rx
+            .iter()
+            .try_for_each(|msg| self.handle(msg, &mut finished, &spare));
         drop(rx);
         if result.is_ok() && !finished {
             // Dropped without `finish` (an error or a panic): say so in the file.
@@ -633,7 +673,12 @@ impl<const N: usize> LogWriter<N> {
         result.and(finalised)
     }
 
-    fn handle(&mut self, msg: Msg<N>, finished: &mut bool, spare: &SyncSender<Vec<Record<N>>>) -> anyhow::Result<()> {
+    fn handle(
+        &mut self,
+        msg: Msg<N>,
+        finished: &mut bool,
+        spare: &SyncSender<Vec<Record<N>>>,
+    ) -> anyhow::Result<()> {
         match msg {
             Msg::Records(mut batch) => {
                 for r in &batch {
@@ -685,7 +730,10 @@ fn vector(desc: &str) -> Value {
 }
 
 fn object(title: &str, desc: &str, props: &[(&str, Value)]) -> Value {
-    let properties: serde_json::Map<String, Value> = props.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
+    let properties: serde_json::Map<String, Value> = props
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
     let required: Vec<&str> = props.iter().map(|(k, _)| *k).collect();
     json!({
         "title": title,
@@ -708,7 +756,10 @@ fn joint_state_schema() -> Value {
             time_field(),
             ("q", vector("joint angles, in rad")),
             ("qd", vector("joint rates, in rad/s")),
-            ("tau", vector("torque applied from t to the next instant, in N·m")),
+            (
+                "tau",
+                vector("torque applied from t to the next instant, in N·m"),
+            ),
         ],
     )
 }
@@ -739,16 +790,25 @@ fn controller_schema() -> Value {
         "The controller's signals at a control instant",
         &[
             time_field(),
-            ("scheme", json!({"type": "string", "description": "controller name"})),
+            (
+                "scheme",
+                json!({"type": "string", "description": "controller name"}),
+            ),
             ("v", vector("training signal v, in m/s²")),
-            ("phi", vector("network output Φ, in the unit of where it enters")),
+            (
+                "phi",
+                vector("network output Φ, in the unit of where it enters"),
+            ),
             ("u", vector("control input U, in m/s²")),
             ("f", vector("Cartesian force F, in N")),
             (
                 "tau_cmd",
                 vector("commanded torque before delay and saturation, in N·m"),
             ),
-            ("singular", json!({"type": "boolean", "description": "J near singular"})),
+            (
+                "singular",
+                json!({"type": "boolean", "description": "J near singular"}),
+            ),
         ],
     )
 }
@@ -788,7 +848,12 @@ fn quaternion_schema() -> Value {
     object(
         "foxglove.Quaternion",
         "quaternion",
-        &[("x", number()), ("y", number()), ("z", number()), ("w", number())],
+        &[
+            ("x", number()),
+            ("y", number()),
+            ("z", number()),
+            ("w", number()),
+        ],
     )
 }
 
@@ -796,7 +861,10 @@ fn pose_schema() -> Value {
     object(
         "foxglove.Pose",
         "pose",
-        &[("position", vector3_schema()), ("orientation", quaternion_schema())],
+        &[
+            ("position", vector3_schema()),
+            ("orientation", quaternion_schema()),
+        ],
     )
 }
 
@@ -804,7 +872,12 @@ fn color_schema() -> Value {
     object(
         "foxglove.Color",
         "RGBA color",
-        &[("r", number()), ("g", number()), ("b", number()), ("a", number())],
+        &[
+            ("r", number()),
+            ("g", number()),
+            ("b", number()),
+            ("a", number()),
+        ],
     )
 }
 
@@ -857,7 +930,10 @@ fn scene_update_schema() -> Value {
             ("points", array_of(vector3_schema())),
             ("color", color_schema()),
             ("colors", array_of(color_schema())),
-            ("indices", array_of(json!({"type": "integer", "minimum": 0}))),
+            (
+                "indices",
+                array_of(json!({"type": "integer", "minimum": 0})),
+            ),
         ],
     );
     let any = || array_of(json!({"type": "object"}));
@@ -1041,7 +1117,11 @@ pub fn inspect(path: &Path) -> anyhow::Result<Inspection> {
         compression,
         start_s,
         end_s,
-        duration_s: if total > 0 { (end - start) as f64 * 1e-9 } else { 0.0 },
+        duration_s: if total > 0 {
+            (end - start) as f64 * 1e-9
+        } else {
+            0.0
+        },
         metadata,
         problems,
     })
@@ -1050,7 +1130,11 @@ pub fn inspect(path: &Path) -> anyhow::Result<Inspection> {
 fn channel_info(ch: &mcap::Channel<'_>) -> ChannelInfo {
     ChannelInfo {
         topic: ch.topic.clone(),
-        schema: ch.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+        schema: ch
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default(),
         message_encoding: ch.message_encoding.clone(),
         messages: 0,
     }
@@ -1062,10 +1146,14 @@ pub fn read_topic(path: &Path, topic: &str) -> anyhow::Result<Vec<Value>> {
     let name = path.display();
     let mut out = Vec::new();
     let mut seen = false;
-    if let Some(s) = mcap::Summary::read(&bytes).with_context(|| format!("{name}: not a valid MCAP file"))? {
+    if let Some(s) =
+        mcap::Summary::read(&bytes).with_context(|| format!("{name}: not a valid MCAP file"))?
+    {
         seen = s.channels.values().any(|c| c.topic == topic);
     }
-    for msg in mcap::MessageStream::new(&bytes).with_context(|| format!("{name}: not a valid MCAP file"))? {
+    for msg in mcap::MessageStream::new(&bytes)
+        .with_context(|| format!("{name}: not a valid MCAP file"))?
+    {
         let msg = msg.with_context(|| format!("{name}: not a valid MCAP file"))?;
         if msg.channel.topic != topic {
             continue;
@@ -1077,8 +1165,12 @@ pub fn read_topic(path: &Path, topic: &str) -> anyhow::Result<Vec<Value>> {
                 msg.channel.message_encoding
             );
         }
-        let v: Value = serde_json::from_slice(&msg.data)
-            .with_context(|| format!("{name}: message {} of {topic} is not valid JSON", msg.sequence))?;
+        let v: Value = serde_json::from_slice(&msg.data).with_context(|| {
+            format!(
+                "{name}: message {} of {topic} is not valid JSON",
+                msg.sequence
+            )
+        })?;
         out.push(v);
     }
     if !seen {
@@ -1089,7 +1181,11 @@ pub fn read_topic(path: &Path, topic: &str) -> anyhow::Result<Vec<Value>> {
 
 impl fmt::Display for Inspection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "{} ({} bytes, written by {})", self.path, self.bytes, self.library)?;
+        writeln!(
+            f,
+            "{} ({} bytes, written by {})",
+            self.path, self.bytes, self.library
+        )?;
         match (self.start_s, self.end_s) {
             (Some(a), Some(b)) => writeln!(
                 f,
@@ -1106,8 +1202,20 @@ impl fmt::Display for Inspection {
             _ => writeln!(f, "no messages")?,
         }
         writeln!(f)?;
-        let tw = self.channels.iter().map(|c| c.topic.len()).max().unwrap_or(0).max(5);
-        let sw = self.channels.iter().map(|c| c.schema.len()).max().unwrap_or(0).max(6);
+        let tw = self
+            .channels
+            .iter()
+            .map(|c| c.topic.len())
+            .max()
+            .unwrap_or(0)
+            .max(5);
+        let sw = self
+            .channels
+            .iter()
+            .map(|c| c.schema.len())
+            .max()
+            .unwrap_or(0)
+            .max(6);
         writeln!(
             f,
             "{:<tw$}  {:<sw$}  {:<8}  {:>9}",
@@ -1122,7 +1230,13 @@ impl fmt::Display for Inspection {
         }
         // The summary first, then the other records; long values (the scenario TOML) as a line count.
         let mut names: Vec<&String> = self.metadata.keys().collect();
-        names.sort_by_key(|n| (n.as_str() != "summary", n.as_str() == "scenario", n.as_str()));
+        names.sort_by_key(|n| {
+            (
+                n.as_str() != "summary",
+                n.as_str() == "scenario",
+                n.as_str(),
+            )
+        });
         for name in names {
             writeln!(f)?;
             writeln!(f, "{name}:")?;

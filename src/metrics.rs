@@ -5,7 +5,27 @@ use serde::{Deserialize, Serialize};
 /// ‖E‖ must stay under this, in m, for the run to count as converged.
 pub const CONVERGE_THRESHOLD_M: f64 = 0.005;
 
+/// JSON has no NaN: a non-finite number is written as `null`, and `null` reads back as NaN.
+mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
 /// The summary of one run. Field names are stable: they are the JSON and CSV columns.
+///
+/// An RMS over an empty window (the second half of a run that diverged early) is NaN, written as
+/// `null` in JSON.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Scenario name.
@@ -13,28 +33,37 @@ pub struct Summary {
     /// Controller name (`ct`, `tau`, `force`, `u`, `xd`, `oracle`).
     pub scheme: String,
     /// RMS of ‖E‖ over the whole run, in m.
+    #[serde(with = "nan_as_null")]
     pub rms_error_m: f64,
     /// RMS of ‖E‖ over the second half of the run, in m.
+    #[serde(with = "nan_as_null")]
     pub rms_error_late_m: f64,
     /// Largest ‖E‖, in m.
+    #[serde(with = "nan_as_null")]
     pub max_error_m: f64,
     /// RMS of ‖E‖ over the final second, in m.
+    #[serde(with = "nan_as_null")]
     pub final_error_m: f64,
     /// First time after which ‖E‖ stays under 5 mm, in s; `null` if it never does.
     pub converge_time_s: Option<f64>,
     /// RMS of ‖v‖, the training signal, in m/s².
+    #[serde(with = "nan_as_null")]
     pub rms_v: f64,
     /// RMS of ‖Φ‖, in the unit of where Φ enters (N·m, N, m/s² or m).
+    #[serde(with = "nan_as_null")]
     pub rms_phi: f64,
     /// Largest |τ_i| over joints and time, in N·m.
+    #[serde(with = "nan_as_null")]
     pub peak_torque_nm: f64,
     /// True when the run stopped early on a non-finite or exploding state.
     pub diverged: bool,
     /// Physics steps taken.
     pub steps: u64,
     /// Wall-clock time of the run, in s (not part of the deterministic result).
+    #[serde(with = "nan_as_null")]
     pub wall_s: f64,
     /// Physics steps per wall-clock second.
+    #[serde(with = "nan_as_null")]
     pub steps_per_s: f64,
 }
 

@@ -66,7 +66,8 @@ fn f64s(v: &Value) -> Vec<f64> {
 }
 
 fn num(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("expected a number, got {v}"))
+    v.as_f64()
+        .unwrap_or_else(|| panic!("expected a number, got {v}"))
 }
 
 /// The stored summary equals the run's, field by field.
@@ -95,7 +96,10 @@ fn assert_summary_matches(stored: &std::collections::BTreeMap<String, String>, s
     assert_eq!(stored["steps"], s.steps.to_string());
     assert_eq!(stored["diverged"], s.diverged.to_string());
     for k in log::WALL_CLOCK_FIELDS {
-        assert!(!stored.contains_key(k), "{k} varies run to run and must not be stored");
+        assert!(
+            !stored.contains_key(k),
+            "{k} varies run to run and must not be stored"
+        );
     }
     assert_eq!(*stored, log::summary_metadata(s));
 }
@@ -107,7 +111,13 @@ fn the_log_holds_every_record_exactly() {
     let mut all = McapSink::create(&p1, &sc, Scheme::Tau, 1).unwrap();
     let mut third = McapSink::create(&p3, &sc, Scheme::Tau, 3).unwrap();
     let mut got = Collect::default();
-    let out = run_scenario(&sc, Scheme::Tau, &mut [&mut got, &mut all, &mut third], None).unwrap();
+    let out = run_scenario(
+        &sc,
+        Scheme::Tau,
+        &mut [&mut got, &mut all, &mut third],
+        None,
+    )
+    .unwrap();
     drop((all, third)); // finish already closed them; dropping is a no-op
     let n = got.records.len();
     assert_eq!(n, 200);
@@ -135,7 +145,10 @@ fn the_log_holds_every_record_exactly() {
     assert!((info.end_s.unwrap() - got.records[n - 1].t_s).abs() < 1e-9);
     assert_eq!(info.metadata["seed"]["seed"], "1");
     assert_eq!(info.metadata["scenario"]["toml"], sc.to_toml());
-    assert_eq!(info.metadata["versions"]["armlab"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(
+        info.metadata["versions"]["armlab"],
+        env!("CARGO_PKG_VERSION")
+    );
     assert_eq!(info.metadata["run"]["scheme"], "tau");
     assert_summary_matches(info.summary().unwrap(), &out.summary);
     let text = info.to_string();
@@ -176,7 +189,10 @@ fn the_log_holds_every_record_exactly() {
                 )
             })
             .collect();
-        assert_eq!(frames, [("world", "link1"), ("link1", "link2"), ("link2", "ee")]);
+        assert_eq!(
+            frames,
+            [("world", "link1"), ("link1", "link2"), ("link2", "ee")]
+        );
         assert_eq!(num(&chain[0]["rotation"]["z"]), (0.5 * r.q[0]).sin());
         assert_eq!(num(&chain[1]["rotation"]["w"]), (0.5 * r.q[1]).cos());
         assert_eq!(num(&chain[1]["translation"]["x"]), l1);
@@ -199,7 +215,11 @@ fn the_log_holds_every_record_exactly() {
     let events = log::read_topic(&p1, topics::EVENTS).unwrap();
     for (e, (t, kind, detail)) in events.iter().zip(&got.events) {
         assert_eq!(
-            (num(&e["t"]), e["kind"].as_str().unwrap(), e["detail"].as_str().unwrap()),
+            (
+                num(&e["t"]),
+                e["kind"].as_str().unwrap(),
+                e["detail"].as_str().unwrap()
+            ),
             (*t, kind.as_str(), detail.as_str())
         );
     }
@@ -207,8 +227,17 @@ fn the_log_holds_every_record_exactly() {
     // One record in three: records 0, 3, 6, …
     let info3 = log::inspect(&p3).unwrap();
     assert!(info3.problems.is_empty(), "{:?}", info3.problems);
-    for topic in [topics::JOINT_STATE, topics::CARTESIAN, topics::CONTROLLER, topics::TF] {
-        assert_eq!(info3.channel(topic).unwrap().messages, n.div_ceil(3) as u64, "{topic}");
+    for topic in [
+        topics::JOINT_STATE,
+        topics::CARTESIAN,
+        topics::CONTROLLER,
+        topics::TF,
+    ] {
+        assert_eq!(
+            info3.channel(topic).unwrap().messages,
+            n.div_ceil(3) as u64,
+            "{topic}"
+        );
     }
     let js3 = log::read_topic(&p3, topics::JOINT_STATE).unwrap();
     for (m, r) in js3.iter().zip(got.records.iter().step_by(3)) {
@@ -252,7 +281,10 @@ fn the_same_run_gives_the_same_bytes() {
     assert!(info.chunks > 1, "{} chunk(s)", info.chunks);
     assert_eq!(info.channel(topics::TF).unwrap().messages, 4000);
     let events = log::read_topic(&tmp("same-a"), topics::EVENTS).unwrap();
-    assert!(events.iter().any(|e| e["kind"] == "attach_payload"), "{events:?}");
+    assert!(
+        events.iter().any(|e| e["kind"] == "attach_payload"),
+        "{events:?}"
+    );
 }
 
 #[test]
@@ -276,11 +308,32 @@ fn a_diverged_run_still_gives_a_valid_log() {
     let events = log::read_topic(&p, topics::EVENTS).unwrap();
     let last = events.last().unwrap();
     assert_eq!(last["kind"], "diverged");
-    assert_eq!(last["detail"].as_str().unwrap(), out.divergence.as_deref().unwrap());
+    assert_eq!(
+        last["detail"].as_str().unwrap(),
+        out.divergence.as_deref().unwrap()
+    );
     // The record of the diverged instant is there too, whatever it holds (null for non-finite).
     let js = log::read_topic(&p, topics::JOINT_STATE).unwrap();
     assert_eq!(js.len(), got.records.len());
     assert_eq!(num(&js.last().unwrap()["t"]), num(&last["t"]));
+}
+
+#[test]
+fn the_diverged_instant_is_logged_even_when_thinning_would_skip_it() {
+    let mut sc = short_paper();
+    sc.controller.nn.eta.xd = 50.0;
+    let p = tmp("diverged-thinned");
+    let mut got = Collect::default();
+    let mut sink = McapSink::create(&p, &sc, Scheme::Xd, 7).unwrap();
+    run_scenario(&sc, Scheme::Xd, &mut [&mut got, &mut sink], None).unwrap();
+    drop(sink);
+    let n = got.records.len();
+    let js = log::read_topic(&p, topics::JOINT_STATE).unwrap();
+    let last_t = got.records.last().unwrap().t_s;
+    assert_eq!(num(&js.last().unwrap()["t"]), last_t);
+    // Every 7th instant, plus the diverged one if thinning skipped it.
+    let expected = n.div_ceil(7) + usize::from((n - 1) % 7 != 0);
+    assert_eq!(js.len(), expected);
 }
 
 #[test]
@@ -294,14 +347,19 @@ fn a_log_dropped_without_finish_is_still_valid() {
     let info = log::inspect(&p).unwrap();
     assert!(info.summary().is_none());
     assert!(info.metadata.contains_key("incomplete"));
-    assert_eq!(info.problems, ["the log was closed before the end of the run"]);
+    assert_eq!(
+        info.problems,
+        ["the log was closed before the end of the run"]
+    );
     assert_eq!(
         info.channel(topics::JOINT_STATE).unwrap().messages,
         got.records.len().div_ceil(2) as u64
     );
     // The summary section (statistics and chunk index) is written, so indexed readers work.
     let bytes = std::fs::read(&p).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
     assert_eq!(summary.stats.unwrap().message_count, info.messages);
     assert!(!summary.chunk_indexes.is_empty());
 }
@@ -316,15 +374,20 @@ fn a_write_error_reaches_the_runner() {
     // The error shows when the sink is created, or else during the run or at its end.
     let err = match McapSink::create(full, &sc, Scheme::Tau, 1) {
         Err(e) => e,
-        Ok(mut sink) => run_scenario(&sc, Scheme::Tau, &mut [&mut sink], None).expect_err("/dev/full takes no data"),
+        Ok(mut sink) => run_scenario(&sc, Scheme::Tau, &mut [&mut sink], None)
+            .expect_err("/dev/full takes no data"),
     };
     let text = format!("{err:#}");
-    assert!(text.contains("/dev/full") && text.contains("No space left"), "{text}");
+    assert!(
+        text.contains("/dev/full") && text.contains("No space left"),
+        "{text}"
+    );
 }
 
 #[test]
 fn the_recorded_rapier_version_is_the_locked_one() {
-    let lock = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.lock")).unwrap();
+    let lock =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.lock")).unwrap();
     let at = lock
         .find("name = \"rapier2d-f64\"\nversion = \"")
         .expect("rapier2d-f64 in Cargo.lock");
@@ -335,7 +398,11 @@ fn the_recorded_rapier_version_is_the_locked_one() {
         .unwrap()
         .trim_start_matches("version = ")
         .trim_matches('"');
-    assert_eq!(version, log::RAPIER2D_VERSION, "update armlab::log::RAPIER2D_VERSION");
+    assert_eq!(
+        version,
+        log::RAPIER2D_VERSION,
+        "update armlab::log::RAPIER2D_VERSION"
+    );
 }
 
 #[test]

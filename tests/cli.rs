@@ -1,0 +1,202 @@
+//! The real binary, driven as a user would.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn armlab(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_armlab"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("armlab-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn compare_prints_one_row_per_controller_and_json_on_request() {
+    let o = armlab(&["compare", "--set", "timing.duration_s=2.0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for s in ["ct", "tau", "force", "u", "xd", "oracle"] {
+        assert!(
+            text.lines().any(|l| l.starts_with(&format!("| {s} |"))),
+            "no row for {s}:\n{text}"
+        );
+    }
+    let o = armlab(&["compare", "--json", "--set", "timing.duration_s=2.0"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 6);
+    for key in [
+        "rms_error_late_m",
+        "converge_time_s",
+        "peak_torque_nm",
+        "diverged",
+        "steps_per_s",
+    ] {
+        assert!(rows[0].get(key).is_some(), "missing {key}");
+    }
+    // The late error of ct is far above the NN schemes' in the machine-readable output too.
+    let late = |i: usize| rows[i]["rms_error_late_m"].as_f64().unwrap();
+    assert!(late(0) > 10.0 * late(3));
+}
+
+#[test]
+fn bad_input_exits_2_names_the_key_and_writes_nothing() {
+    let d = tmp("bad");
+    let out = d.join("run.mcap");
+    let o = armlab(&[
+        "run",
+        "--set",
+        "timing.physics_dt_s=-0.001",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("timing.physics_dt_s"), "{}", stderr(&o));
+    assert!(!out.exists());
+    // A file with an unknown key.
+    let bad = d.join("bad.toml");
+    std::fs::write(
+        &bad,
+        armlab::scenario::PAPER_TOML.replace("seed = 1", "seed = 1\nsed = 2"),
+    )
+    .unwrap();
+    let o = armlab(&["validate", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("bad.toml") && e.contains("sed"), "{e}");
+    // An unknown scheme on the command line.
+    let o = armlab(&["run", "--scheme", "nope"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn validate_accepts_every_shipped_scenario() {
+    let mut files: Vec<String> = Vec::new();
+    for dir in ["scenarios", "scenarios/robustness"] {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                files.push(p.display().to_string());
+            }
+        }
+    }
+    let args: Vec<&str> = std::iter::once("validate")
+        .chain(files.iter().map(|s| s.as_str()))
+        .collect();
+    let o = armlab(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o).lines().filter(|l| l.ends_with(": ok")).count(),
+        files.len()
+    );
+}
+
+#[test]
+fn same_scenario_and_seed_give_byte_identical_logs_and_inspect_reads_them() {
+    let d = tmp("ident");
+    let (a, b) = (d.join("a.mcap"), d.join("b.mcap"));
+    for p in [&a, &b] {
+        let o = armlab(&[
+            "run",
+            "--scheme",
+            "force",
+            "--set",
+            "timing.duration_s=1.5",
+            "--out",
+            p.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let o = armlab(&["inspect", a.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for topic in [
+        "/arm/joint_state",
+        "/arm/cartesian",
+        "/controller",
+        "/events",
+        "/tf",
+        "/scene",
+    ] {
+        assert!(text.contains(topic), "inspect lacks {topic}");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_a_run_and_still_leaves_a_valid_log() {
+    let d = tmp("sigint");
+    let out = d.join("long.mcap");
+    let child = Command::new(env!("CARGO_BIN_EXE_armlab"))
+        .args([
+            "run",
+            "--set",
+            "timing.duration_s=3000",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
+    let info = armlab::log::inspect(&out).expect("the interrupted log is readable");
+    let events = armlab::log::read_topic(&out, "/events").unwrap();
+    assert!(
+        events.iter().any(|e| e["kind"] == "interrupted"),
+        "{events:?}"
+    );
+    assert!(info.summary().is_some(), "the summary metadata was written");
+}
+
+#[test]
+fn shards_merged_on_the_command_line_give_the_whole_sweep_table() {
+    let d = tmp("shards");
+    let sweep = Path::new("tests/data/sweep_small.toml");
+    let whole = armlab(&["sweep", sweep.to_str().unwrap(), "--threads", "2"]);
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    let mut dirs = Vec::new();
+    for i in 0..2 {
+        let dir = d.join(format!("shard{i}"));
+        let o = armlab(&[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--shard",
+            &format!("{i}/2"),
+            "--out-dir",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(dir.join("sweep.csv").exists());
+        dirs.push(dir.display().to_string());
+    }
+    let merged = armlab(&["sweep-merge", &dirs[0], &dirs[1]]);
+    assert!(merged.status.success(), "{}", stderr(&merged));
+    assert_eq!(stdout(&merged), stdout(&whole));
+}
