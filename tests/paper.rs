@@ -139,3 +139,23 @@ fn rapier_and_rk4_plants_agree_closed_loop_to_well_under_the_mass_error_effect()
     // The 10% mass error causes ~8 mm; the engines' integration gap must be under 1% of it.
     assert!((r - a).abs() < 0.01 * a);
 }
+
+#[test]
+fn learning_rates_in_paper_toml_follow_the_measured_sweep_rule() {
+    // The rule written in paper.toml: on the grid of sweeps/eta.toml, each scheme's η is one grid
+    // step below the η with the lowest late RMS error.
+    use armlab::experiment::{best_eta, eta_sweep};
+    let sc = Scenario::paper();
+    let grid = armlab::report::log_grid(1e-3, 10.0, 3);
+    let points = eta_sweep(&sc, &grid);
+    for (scheme, best, _) in best_eta(&points) {
+        let i = grid.iter().position(|&g| g == best).unwrap();
+        let chosen = sc.controller.nn.eta.get(scheme);
+        println!("{scheme}: best η {best}, chosen {chosen}");
+        assert!(
+            i > 0 && chosen == grid[i - 1],
+            "{scheme}: chosen {chosen}, rule gives {}",
+            grid[i.max(1) - 1]
+        );
+    }
+}

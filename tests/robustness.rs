@@ -127,3 +127,59 @@ fn coarse_physics_moves_computed_torque_error_by_less_than_the_model_error_does(
     assert!((b / a - 1.0).abs() < 0.1);
     assert!(oracle(&coarse) > 1.2 * oracle(&base));
 }
+
+/// The whole suite for every controller (90 runs): the README's claims about the matrix.
+#[test]
+#[ignore]
+fn robustness_matrix_every_scheme_beats_ct_on_the_smooth_effects() {
+    let mut files: Vec<_> = std::fs::read_dir("scenarios/robustness")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let scenarios: Vec<Scenario> = files
+        .iter()
+        .map(|f| Scenario::load(f, &[]).unwrap())
+        .collect();
+    assert_eq!(scenarios.len(), 15);
+    let rows = armlab::experiment::robustness(&scenarios);
+    print!("{}", armlab::report::robustness_table(&rows));
+    let smooth = [
+        "payload_0p5",
+        "payload_1p0",
+        "payload_drop",
+        "coulomb_0p5",
+        "coulomb_2",
+        "viscous",
+        "model_plus30",
+        "model_minus30",
+        "coarse_physics",
+        "slow_control",
+        "torque_saturation",
+    ];
+    for row in &rows {
+        let ct = &row.runs[0];
+        assert_eq!(ct.scheme, "ct");
+        assert!(!ct.diverged, "ct diverged on {}", row.effect);
+        if smooth.contains(&row.effect.as_str()) {
+            for r in &row.runs[1..5] {
+                // Measured 0.036× of ct at worst; 0.1× leaves room for another libm.
+                assert!(
+                    !r.diverged && r.rms_error_late_m < 0.1 * ct.rms_error_late_m,
+                    "{} on {}",
+                    r.scheme,
+                    row.effect
+                );
+            }
+        }
+    }
+    // And the honest failures stay visible: the joint limit beats every NN scheme.
+    let limit = rows.iter().find(|r| r.effect == "joint_limit").unwrap();
+    for r in &limit.runs[1..5] {
+        assert!(
+            r.diverged || r.rms_error_late_m > limit.runs[0].rms_error_late_m,
+            "{} beat ct at the joint limit",
+            r.scheme
+        );
+    }
+}
