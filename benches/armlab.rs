@@ -118,5 +118,10 @@ fn closed_loop(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-criterion_group!(benches, model, plants, network, controllers, closed_loop);
+criterion_group! {
+    name = benches;
+    // No HTML plots: criterion's plotters backend needs system fonts, which armlab does not assume.
+    config = Criterion::default().without_plots();
+    targets = model, plants, network, controllers, closed_loop
+}
 criterion_main!(benches);

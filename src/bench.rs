@@ -68,25 +68,45 @@ fn rate(budget_s: f64, chunk: u64, mut f: impl FnMut()) -> f64 {
     steps as f64 / start.elapsed().as_secs_f64()
 }
 
-/// Plant steps per second: `plant` stepped at 1 ms under the torque that holds the start pose.
-fn plant_rate(budget_s: f64, sc: &Scenario, rapier: bool) -> f64 {
-    let hold = sc
-        .true_arm()
-        .bias(&VecN::from(sc.arm.q0_rad), &VecN::zeros());
-    let mut plant: Box<dyn Plant<LINKS>> = if rapier {
-        Box::new(sc.rapier_plant())
-    } else {
-        Box::new(AnalyticArm::new(sc.arm_spec()).expect("the paper arm has no Coulomb friction"))
+/// The torques a closed-loop run of computed torque applied, one per 1 ms step: replaying them
+/// open loop makes the plant-alone figures follow the same motion as the loops they are compared
+/// with (the engine's cost depends a little on the state).
+pub fn recorded_torques(sc: &Scenario) -> Vec<VecN<LINKS>> {
+    let mut rec = crate::sim::Recorder::default();
+    crate::experiment::run_scenario(sc, Scheme::Ct, &mut [&mut rec], None)
+        .expect("a run without files cannot fail");
+    rec.records.iter().map(|r| r.tau_applied).collect()
+}
+
+/// Plant steps per second: the plant alone, stepped at 1 ms under the replayed torques.
+fn plant_rate(budget_s: f64, sc: &Scenario, torques: &[VecN<LINKS>], rapier: bool) -> f64 {
+    let make = || -> Box<dyn Plant<LINKS>> {
+        if rapier {
+            Box::new(sc.rapier_plant())
+        } else {
+            Box::new(
+                AnalyticArm::new(sc.arm_spec()).expect("the paper arm has no Coulomb friction"),
+            )
+        }
     };
-    plant.set_torque(&hold);
+    let mut plant = make();
+    let mut i = 0;
     rate(budget_s, 1000, || {
         for _ in 0..1000 {
+            if i == torques.len() {
+                plant = make();
+                i = 0;
+            }
+            plant.set_torque(&torques[i]);
             plant.step(1e-3);
+            i += 1;
         }
     })
 }
 
-/// Closed-loop steps per second for a scheme, restarting the run whenever it ends. Construction is
+/// Closed-loop steps per second for a scheme, restarting the run whenever it ends.
+///
+/// `sinks` makes fresh sinks for each run. Construction is
 /// outside the timed part: the run is long (60 s simulated) and only `step` calls are timed.
 pub fn loop_rate(
     budget_s: f64,
@@ -162,6 +182,7 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
     let batch: Vec<(Scenario, Scheme)> = (0..(4 * threads).max(4))
         .map(|i| (short.clone(), Scheme::ALL[i % Scheme::ALL.len()]))
         .collect();
+    let torques = recorded_torques(&sc);
     let mut rk4 = Vec::new();
     let mut rapier = Vec::new();
     let mut loops: BTreeMap<Scheme, Vec<f64>> = BTreeMap::new();
@@ -169,8 +190,8 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
     let mut sweep1 = Vec::new();
     let mut sweep_all = Vec::new();
     for _ in 0..reps {
-        rk4.push(plant_rate(budget, &sc, false));
-        rapier.push(plant_rate(budget, &sc, true));
+        rk4.push(plant_rate(budget, &sc, &torques, false));
+        rapier.push(plant_rate(budget, &sc, &torques, true));
         for s in Scheme::ALL {
             loops
                 .entry(s)

@@ -89,15 +89,13 @@ impl Scheme {
     /// - scheme 2: G = D̂*⁻¹ (eq. 14);
     /// - scheme 3: G = I (eq. 17);
     /// - scheme 4: G = K'_P, the paper's 0.01 K_P in place of K_P (eq. 20 and §6).
-    fn gradient_factor<const N: usize>(
-        self,
-        cart: &Cartesian<N>,
-        d_star_inv: &MatN<N>,
-        kp_train: &MatN<N>,
-    ) -> MatN<N> {
+    fn gradient_factor<const N: usize>(self, cart: &Cartesian<N>, kp_train: &MatN<N>) -> MatN<N> {
+        // D̂* is symmetric positive definite away from singular J; a failed inverse gives G = 0,
+        // which pauses learning rather than corrupting it.
+        let d_star_inv = || inverse(&cart.d_star).unwrap_or_else(MatN::zeros);
         match self {
-            Scheme::Tau => d_star_inv * cart.j_inv.transpose(),
-            Scheme::Force => *d_star_inv,
+            Scheme::Tau => d_star_inv() * cart.j_inv.transpose(),
+            Scheme::Force => d_star_inv(),
             Scheme::U => MatN::identity(),
             Scheme::Xd => *kp_train,
             Scheme::Ct | Scheme::Oracle => MatN::zeros(),
@@ -198,8 +196,8 @@ pub trait Controller<const N: usize> {
     fn control(&mut self, sensed: &Sensed<N>, desired: &Desired<N>) -> Command<N>;
     /// Turn learning on or off (the network keeps producing Φ either way).
     fn set_learning(&mut self, on: bool);
-    /// The largest |weight| of the network, or 0 without one (for divergence checks).
-    fn max_abs_weight(&self) -> f64;
+    /// Σ|w| over the network's weights, or 0 without one (for divergence checks).
+    fn weight_l1(&self) -> f64;
     /// Which scheme this is.
     fn scheme(&self) -> Scheme;
 }
@@ -372,10 +370,7 @@ impl<const N: usize> Controller<N> for CartesianController<N> {
         let v = edd.map(|edd| edd + kd * ed + kp * e);
         let phi = match &mut self.nn {
             Some(nn) => {
-                let d_star_inv = inverse(&cart.d_star).unwrap_or_else(MatN::zeros);
-                let g = self
-                    .scheme
-                    .gradient_factor(&cart, &d_star_inv, &nn.kp_train);
+                let g = self.scheme.gradient_factor(&cart, &nn.kp_train);
                 nn.step(v.as_ref(), g, des, s.saturated)
             }
             None => VecN::zeros(),
@@ -400,11 +395,8 @@ impl<const N: usize> Controller<N> for CartesianController<N> {
         }
     }
 
-    fn max_abs_weight(&self) -> f64 {
-        self.nn
-            .as_ref()
-            .map(|nn| nn.net.weights().iter().fold(0.0f64, |m, w| m.max(w.abs())))
-            .unwrap_or(0.0)
+    fn weight_l1(&self) -> f64 {
+        self.nn.as_ref().map(|nn| nn.net.weight_l1()).unwrap_or(0.0)
     }
 
     fn scheme(&self) -> Scheme {
@@ -458,7 +450,6 @@ mod tests {
         let sing = Singularity::default();
         let cart = arm.cartesian(&q, &qd, &sing);
         let kp = MatN::<2>::from_diagonal_element(100.0);
-        let d_star_inv = inverse(&cart.d_star).unwrap();
         let u = VecN::<2>::new(0.3, -0.2);
         let accel = |phi: &VecN<2>, scheme: Scheme| {
             let [a, b, c] = scheme.inject(phi, &kp);
@@ -468,7 +459,7 @@ mod tests {
         };
         let delta = VecN::<2>::new(0.01, -0.02);
         for scheme in Scheme::NN {
-            let g = scheme.gradient_factor(&cart, &d_star_inv, &kp);
+            let g = scheme.gradient_factor(&cart, &kp);
             // v = U − Ẍ on this model, so δv = −(Ẍ(δ) − Ẍ(0)).
             let dv = -(accel(&delta, scheme) - accel(&VecN::zeros(), scheme));
             assert!(

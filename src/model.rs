@@ -295,6 +295,19 @@ impl<const N: usize> Arm<N> {
         })
     }
 
+    /// X, Ẋ and Ẍ = J q̈ + J̇ q̇ (eq. 1) for a joint motion, from one kinematics pass.
+    pub fn task_motion(
+        &self,
+        q: &VecN<N>,
+        qd: &VecN<N>,
+        qdd: &VecN<N>,
+    ) -> (VecN<N>, VecN<N>, VecN<N>) {
+        let f = self.frames(q);
+        let j = Self::jacobian_from(&f);
+        let xdd = j * qdd + self.jdot_qdot_from(&f, &Self::link_rates(qd));
+        (Self::task_from(&f, q.sum()), j * qd, xdd)
+    }
+
     /// The task Jacobian J(q) with Ẋ = J q̇ (eq. 1).
     pub fn jacobian(&self, q: &VecN<N>) -> MatN<N> {
         Self::jacobian_from(&self.frames(q))

@@ -56,6 +56,8 @@ pub struct Mlp {
     act_offsets: Vec<usize>,
     /// Back-propagated ∂I/∂(pre-activation) for every layer.
     deltas: Vec<f64>,
+    /// Σ|w| after the last update.
+    weight_l1: f64,
 }
 
 impl Mlp {
@@ -84,6 +86,7 @@ impl Mlp {
                 *w = rng.gen_range(-bound..bound);
             }
         }
+        let weight_l1 = weights.iter().map(|w| w.abs()).sum();
         let mut act_offsets = Vec::with_capacity(sizes.len() + 1);
         let mut n = 0;
         for &s in sizes {
@@ -101,6 +104,7 @@ impl Mlp {
             acts: vec![0.0; n],
             act_offsets,
             deltas: vec![0.0; n],
+            weight_l1,
         }
     }
 
@@ -124,7 +128,8 @@ impl Mlp {
         &self.weights
     }
 
-    /// Mutable weights, for tests and for loading a trained network.
+    /// Mutable weights, for tests and for loading a trained network (the cached Σ|w| is
+    /// refreshed on the next `update`).
     pub fn weights_mut(&mut self) -> &mut [f64] {
         &mut self.weights
     }
@@ -150,10 +155,15 @@ impl Mlp {
             let hidden = l + 1 < layers - 1;
             let (lo, hi) = self.acts.split_at_mut(a_out);
             let x = &lo[a_in..a_in + n_in];
-            for j in 0..n_out {
-                let row = &w[j * (n_in + 1)..(j + 1) * (n_in + 1)];
-                let z = row[..n_in].iter().zip(x).map(|(w, x)| w * x).sum::<f64>() + row[n_in];
-                hi[j] = if hidden { self.activation.apply(z) } else { z };
+            for (out, row) in hi[..n_out].iter_mut().zip(w.chunks_exact(n_in + 1)) {
+                let (wr, bias) = row.split_at(n_in);
+                *out = wr.iter().zip(x).fold(bias[0], |z, (w, x)| z + w * x);
+            }
+            if hidden {
+                let act = self.activation;
+                for y in &mut hi[..n_out] {
+                    *y = act.apply(*y);
+                }
             }
         }
         let last = self.act_offsets[layers - 1];
@@ -171,23 +181,32 @@ impl Mlp {
             let (a_in, a_out) = (self.act_offsets[l], self.act_offsets[l + 1]);
             let (w0, w1) = (self.offsets[l], self.offsets[l + 1]);
             // Gradient of this layer's weights: δ_j · x_i, and δ_j for the bias.
-            for j in 0..n_out {
-                let d = self.deltas[a_out + j];
-                let row = &mut self.grad[w0 + j * (n_in + 1)..w0 + (j + 1) * (n_in + 1)];
-                for i in 0..n_in {
-                    row[i] = d * self.acts[a_in + i];
+            let x = &self.acts[a_in..a_in + n_in];
+            let deltas_out = &self.deltas[a_out..a_out + n_out];
+            let grad = &mut self.grad[w0..w1];
+            for (row, &d) in grad.chunks_exact_mut(n_in + 1).zip(deltas_out) {
+                let (wrow, bias) = row.split_at_mut(n_in);
+                for (g, &xi) in wrow.iter_mut().zip(x) {
+                    *g = d * xi;
                 }
-                row[n_in] = d;
+                bias[0] = d;
             }
-            // Propagate to the previous layer's pre-activations (not needed for the inputs).
+            // Propagate to the previous layer's pre-activations (not needed for the inputs):
+            // δ_i = f'(y_i) Σ_j w_ji δ_j, accumulated row by row.
             if l > 0 {
-                let w = &self.weights[w0..w1];
-                for i in 0..n_in {
-                    let s: f64 = (0..n_out)
-                        .map(|j| w[j * (n_in + 1) + i] * self.deltas[a_out + j])
-                        .sum();
-                    let y = self.acts[a_in + i];
-                    self.deltas[a_in + i] = s * self.activation.slope_from_output(y);
+                let (lo, hi) = self.deltas.split_at_mut(a_out);
+                let back = &mut lo[a_in..a_in + n_in];
+                back.fill(0.0);
+                for (row, &d) in self.weights[w0..w1]
+                    .chunks_exact(n_in + 1)
+                    .zip(&hi[..n_out])
+                {
+                    for (b, &w) in back.iter_mut().zip(&row[..n_in]) {
+                        *b += w * d;
+                    }
+                }
+                for (b, &y) in back.iter_mut().zip(x) {
+                    *b *= self.activation.slope_from_output(y);
                 }
             }
         }
@@ -196,10 +215,35 @@ impl Mlp {
     /// The momentum update of eq. (24), as gradient descent on I:
     /// Δw(t) = −η ∂I/∂w + α Δw(t−1), w ← w + Δw(t).
     pub fn update(&mut self, eta: f64, alpha: f64) {
-        for ((w, d), g) in self.weights.iter_mut().zip(&mut self.delta).zip(&self.grad) {
+        // Σ|w| comes along almost for free: four partial sums let the loop vectorise, and NaN or
+        // ∞ propagates through them.
+        let mut l1 = [0.0; 4];
+        let mut ws = self.weights.chunks_exact_mut(4);
+        let mut ds = self.delta.chunks_exact_mut(4);
+        let mut gs = self.grad.chunks_exact(4);
+        for ((w, d), g) in (&mut ws).zip(&mut ds).zip(&mut gs) {
+            for k in 0..4 {
+                d[k] = -eta * g[k] + alpha * d[k];
+                w[k] += d[k];
+                l1[k] += w[k].abs();
+            }
+        }
+        let tail = ws
+            .into_remainder()
+            .iter_mut()
+            .zip(ds.into_remainder())
+            .zip(gs.remainder());
+        for ((w, d), g) in tail {
             *d = -eta * g + alpha * *d;
             *w += *d;
+            l1[0] += w.abs();
         }
+        self.weight_l1 = l1.iter().sum();
+    }
+
+    /// Σ|w| over every weight and bias after the last update (NaN or ∞ if any is not finite).
+    pub fn weight_l1(&self) -> f64 {
+        self.weight_l1
     }
 
     /// Forget the momentum term Δw(t−1).

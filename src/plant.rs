@@ -336,10 +336,19 @@ impl<const N: usize> Plant<N> for RapierArm<N> {
     }
 
     fn ee_velocity(&self) -> Vector2<f64> {
-        // As an encoder-based robot does: Ẋ = J(q) q̇ from the measured joints and the (exactly
-        // known) link lengths. The rigid bodies' own velocities lag the generalized velocities by
-        // a substep inside rapier (≈ 2e-3 m/s apart at 1 ms), so they are not used.
-        self.spec.arm.ee_jacobian(&self.q()) * self.qd()
+        // As an encoder-based robot does: Ẋ = J(q) q̇ from the measured joint rates and the
+        // (exactly known) link lengths, with the link directions read from the engine's poses. The
+        // rigid bodies' own velocities lag the generalized velocities by a substep inside rapier
+        // (≈ 2e-3 m/s apart at 1 ms), so they are not used.
+        let qd = self.qd();
+        let ee = self.ee_world();
+        let mut v = Vector2::zeros();
+        for i in 0..N {
+            // Joint i sits at the origin of link i's body.
+            let p = self.world.bodies[self.bodies[i + 1]].position().translation;
+            v += Vector2::new(-(ee.y - p.y), ee.x - p.x) * qd[i];
+        }
+        v
     }
 
     fn set_payloads(&mut self, payloads: &[Payload]) {

@@ -128,8 +128,8 @@ impl<const N: usize> Default for Loop<N> {
 pub mod bounds {
     /// Largest joint rate, in rad/s: 100 rad/s is 16 revolutions a second, far past any real arm.
     pub const MAX_JOINT_RATE_RADPS: f64 = 100.0;
-    /// Largest |NN weight|: the networks here settle at |w| ≲ 10.
-    pub const MAX_NN_WEIGHT: f64 = 1e6;
+    /// Largest Σ|w| of a network: the paper's 6-8-2 networks settle at Σ|w| ≲ 100.
+    pub const MAX_NN_WEIGHT_L1: f64 = 1e6;
 }
 
 /// Everything logged at one control instant.
@@ -228,10 +228,10 @@ fn divergence<const N: usize>(
             bounds::MAX_JOINT_RATE_RADPS
         ));
     }
-    if !(max_w <= bounds::MAX_NN_WEIGHT) {
+    if !(max_w <= bounds::MAX_NN_WEIGHT_L1) {
         return Some(format!(
-            "NN weight {max_w:.3e} passed {:.0e}",
-            bounds::MAX_NN_WEIGHT
+            "NN weights Σ|w| = {max_w:.3e} passed {:.0e}",
+            bounds::MAX_NN_WEIGHT_L1
         ));
     }
     None
@@ -438,7 +438,7 @@ impl<const N: usize> Runner<N> {
             cmd,
         };
         emit_all(sinks, &mut self.sink_error, |s| s.record(&rec));
-        if let Some(why) = divergence(&q, &qd, &cmd, controller.max_abs_weight()) {
+        if let Some(why) = divergence(&q, &qd, &cmd, controller.weight_l1()) {
             emit_all(sinks, &mut self.sink_error, |s| {
                 s.event(t, "diverged", &why)
             });

@@ -78,13 +78,9 @@ impl<const N: usize> JointSines<N> {
 impl<const N: usize> Trajectory<N> for JointSines<N> {
     fn sample(&self, t_s: f64) -> Desired<N> {
         let (q, qd, qdd) = self.joint_sample(t_s);
-        let j = self.arm.jacobian(&q);
-        Desired {
-            x: self.arm.task_position(&q),
-            xd: j * qd,
-            // eq. (1): Ẍ = J q̈ + J̇ q̇
-            xdd: j * qdd + self.arm.jdot_qdot(&q, &qd),
-        }
+        // eq. (1): Ẋ = J q̇, Ẍ = J q̈ + J̇ q̇
+        let (x, xd, xdd) = self.arm.task_motion(&q, &qd, &qdd);
+        Desired { x, xd, xdd }
     }
 }
 
