@@ -202,17 +202,26 @@ fn joint_limit_holds_a_driven_joint_with_bounded_overshoot() {
     let h = dt / sub as f64;
     let mut plant = RapierArm::new(spec, settings(sub));
     plant.set_torque(&VecN::<1>::new(20.0)); // beats gravity (9.81 N·m) and drives into the limit
-    let mut worst_excess: f64 = 0.0;
+    let mut worst_excess: f64 = f64::MIN;
+    let mut overshoot: f64 = 0.0;
+    let mut impact: f64 = 0.0;
     let mut prev_qd: f64 = 0.0;
     for _ in 0..3000 {
         plant.step(dt);
         let q = plant.q()[0];
-        // Allowed: one substep of motion at the speed it had, plus 10% for the rebound.
-        let allowed = 1.1 * prev_qd.abs() * dt.max(h) + 1e-9;
+        // Allowed: one substep h of motion at the speed it had, plus 10% for the rebound.
+        let allowed = 1.1 * prev_qd.abs() * h + 1e-9;
         worst_excess = worst_excess.max((q - limit) - allowed);
+        if q - limit > overshoot {
+            overshoot = q - limit;
+            impact = prev_qd;
+        }
         prev_qd = plant.qd()[0];
     }
-    println!("worst excess over |q̇|·dt: {worst_excess:.3e}");
+    println!(
+        "largest overshoot {overshoot:.3e} rad at |q̇| = {impact:.2} rad/s (|q̇|·h = {:.3e}); worst excess over 1.1|q̇|·h: {worst_excess:.3e}",
+        impact.abs() * h
+    );
     assert!(worst_excess <= 0.0);
     assert!(
         (plant.q()[0] - limit).abs() < 1e-3,
