@@ -82,24 +82,6 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Sweep η on a log grid for each NN scheme and report the best.
-    EtaSweep {
-        /// The scenario.
-        #[command(flatten)]
-        scenario: ScenarioArgs,
-        /// Smallest η of the grid.
-        #[arg(long, default_value_t = 1e-3)]
-        min: f64,
-        /// Largest η of the grid.
-        #[arg(long, default_value_t = 10.0)]
-        max: f64,
-        /// Grid points per decade.
-        #[arg(long, default_value_t = 3)]
-        per_decade: u32,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
-    },
     /// Print the channels, message counts, duration and stored summary of a log.
     Inspect {
         /// The MCAP file.
@@ -404,27 +386,6 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             } else {
                 println!("scenario: {}", sc.name);
                 print!("{}", report::summary_table(&rows));
-            }
-        }
-        Command::EtaSweep {
-            scenario,
-            min,
-            max,
-            per_decade,
-            json,
-        } => {
-            let sc = scenario.load()?;
-            if !(min > 0.0 && max >= min && per_decade > 0) {
-                return Err(CliError::Input(
-                    "eta-sweep: expected 0 < --min ≤ --max and --per-decade ≥ 1".into(),
-                ));
-            }
-            let grid = report::log_grid(min, max, per_decade);
-            let points = experiment::eta_sweep(&sc, &grid);
-            if json {
-                print_json(&points);
-            } else {
-                print!("{}", report::eta_table(&points, &grid));
             }
         }
         Command::Inspect { file, json } => {

@@ -39,57 +39,6 @@ pub fn compare(sc: &Scenario) -> Vec<Summary> {
     Scheme::ALL.par_iter().map(|&s| summarize(sc, s)).collect()
 }
 
-/// One point of an η sweep.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct EtaPoint {
-    /// The scheme.
-    pub scheme: Scheme,
-    /// The learning rate.
-    pub eta: f64,
-    /// The run's summary.
-    pub summary: Summary,
-}
-
-/// Every NN scheme at every η of `grid`, in parallel; rows in (scheme, η) order.
-pub fn eta_sweep(sc: &Scenario, grid: &[f64]) -> Vec<EtaPoint> {
-    let cases: Vec<(Scheme, f64)> = Scheme::NN
-        .iter()
-        .flat_map(|&s| grid.iter().map(move |&e| (s, e)))
-        .collect();
-    cases
-        .par_iter()
-        .map(|&(scheme, eta)| {
-            let mut s = sc.clone();
-            s.controller.nn.eta.set(scheme, eta);
-            EtaPoint {
-                scheme,
-                eta,
-                summary: summarize(&s, scheme),
-            }
-        })
-        .collect()
-}
-
-/// The η with the lowest late RMS error for each scheme (diverged runs never win).
-pub fn best_eta(points: &[EtaPoint]) -> Vec<(Scheme, f64, f64)> {
-    Scheme::NN
-        .iter()
-        .filter_map(|&s| {
-            points
-                .iter()
-                .filter(|p| {
-                    p.scheme == s && !p.summary.diverged && p.summary.rms_error_late_m.is_finite()
-                })
-                .min_by(|a, b| {
-                    a.summary
-                        .rms_error_late_m
-                        .total_cmp(&b.summary.rms_error_late_m)
-                })
-                .map(|p| (s, p.eta, p.summary.rms_error_late_m))
-        })
-        .collect()
-}
-
 /// One row of the robustness matrix: an effect and every controller's summary on it.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct RobustnessRow {

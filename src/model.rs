@@ -416,15 +416,18 @@ impl<const N: usize> Arm<N> {
         self.kinetic_energy(q, qd) + self.potential_energy(q)
     }
 
-    /// |det J| normalised by the product of the link lengths (|sin q2| for two links).
-    pub fn manipulability(&self, q: &VecN<N>) -> f64 {
-        let scale: f64 = self
-            .links
+    /// The scale that normalises det J: l1 l2 (l1 alone for one link).
+    fn det_scale(&self) -> f64 {
+        self.links
             .iter()
             .take(N.min(2))
             .map(|l| l.length_m)
-            .product();
-        determinant(&self.jacobian(q)).abs() / scale
+            .product()
+    }
+
+    /// |det J| normalised by the product of the link lengths (|sin q2| for two links).
+    pub fn manipulability(&self, q: &VecN<N>) -> f64 {
+        determinant(&self.jacobian(q)).abs() / self.det_scale()
     }
 
     /// The Cartesian dynamics of eq. (4) at (q, q̇).
@@ -440,13 +443,7 @@ impl<const N: usize> Arm<N> {
         let d = self.mass_matrix_from(&f);
         let h = self.bias_from(&f, &w);
         let det_j = determinant(&j);
-        let scale: f64 = self
-            .links
-            .iter()
-            .take(N.min(2))
-            .map(|l| l.length_m)
-            .product();
-        let m = det_j.abs() / scale;
+        let m = det_j.abs() / self.det_scale();
         let (j_inv, singular) = match (m >= sing.det_threshold).then(|| inverse(&j)).flatten() {
             Some(inv) => (inv, false),
             None => {

@@ -244,14 +244,17 @@ impl<const N: usize> RapierArm<N> {
             .expect("multibody exists")
     }
 
+    fn multibody_mut(&mut self) -> &mut rp::Multibody {
+        self.world
+            .multibody_joints
+            .get_multibody_mut(self.mb)
+            .expect("multibody exists")
+    }
+
     fn apply_friction(&mut self, joint: usize) {
         let f = self.spec.friction[joint];
         let dof = self.dof[joint];
-        let mb = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(self.mb)
-            .expect("multibody exists");
+        let mb = self.multibody_mut();
         mb.damping_mut()[dof] = f.viscous_nms;
         mb.frictions_mut()[dof] = f.coulomb_nm;
     }
@@ -272,11 +275,7 @@ impl<const N: usize> RapierArm<N> {
     pub fn set_joint_limits(&mut self, joint: usize, limits: Option<[f64; 2]>) {
         self.spec.limits[joint] = limits;
         let id = self.link_id[joint];
-        let mb = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(self.mb)
-            .expect("multibody exists");
+        let mb = self.multibody_mut();
         let data = &mut mb.link_mut(id).expect("link exists").joint.data;
         match limits {
             Some(l) => {

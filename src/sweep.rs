@@ -418,13 +418,7 @@ pub fn table(out: &SweepOutput) -> String {
                     .results
                     .iter()
                     .find(|r| r.case.scheme == *sc && &r.case.values[0].1 == v)
-                    .map(|r| {
-                        if r.summary.diverged {
-                            "div".to_string()
-                        } else {
-                            format!("{:.4}", r.summary.rms_error_late_m * 1e3)
-                        }
-                    })
+                    .map(|r| crate::report::late_cell(&r.summary, "div"))
                     .unwrap_or_default();
                 let _ = write!(s, " {cell} |");
             }

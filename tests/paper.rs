@@ -144,18 +144,32 @@ fn rapier_and_rk4_plants_agree_closed_loop_to_well_under_the_mass_error_effect()
 fn learning_rates_in_paper_toml_follow_the_measured_sweep_rule() {
     // The rule written in paper.toml: on the grid of sweeps/eta.toml, each scheme's η is one grid
     // step below the η with the lowest late RMS error.
-    use armlab::experiment::{best_eta, eta_sweep};
+    let sweep = armlab::sweep::Sweep::load(std::path::Path::new("sweeps/eta.toml")).unwrap();
+    let out = sweep.run(0, 0, 1, &|| {});
     let sc = Scenario::paper();
-    let grid = armlab::report::log_grid(1e-3, 10.0, 3);
-    let points = eta_sweep(&sc, &grid);
-    for (scheme, best, _) in best_eta(&points) {
-        let i = grid.iter().position(|&g| g == best).unwrap();
-        let chosen = sc.controller.nn.eta.get(scheme);
-        println!("{scheme}: best η {best}, chosen {chosen}");
+    for s in Scheme::NN {
+        let mine: Vec<_> = out.results.iter().filter(|r| r.case.scheme == s).collect();
+        let grid: Vec<f64> = mine
+            .iter()
+            .map(|r| r.case.values[0].1.parse().unwrap())
+            .collect();
+        let best = mine
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| !r.summary.diverged)
+            .min_by(|a, b| {
+                a.1.summary
+                    .rms_error_late_m
+                    .total_cmp(&b.1.summary.rms_error_late_m)
+            })
+            .map(|(i, _)| i)
+            .unwrap();
+        let chosen = sc.controller.nn.eta.get(s);
+        println!("{s}: best η {}, chosen {chosen}", grid[best]);
         assert!(
-            i > 0 && chosen == grid[i - 1],
-            "{scheme}: chosen {chosen}, rule gives {}",
-            grid[i.max(1) - 1]
+            best > 0 && chosen == grid[best - 1],
+            "{s}: chosen {chosen}, rule gives {}",
+            grid[best.max(1) - 1]
         );
     }
 }
