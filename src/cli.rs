@@ -192,10 +192,9 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 
 /// A progress bar on stderr that appears only on a terminal, and only once a second has passed.
 fn progress_bar(len: u64, unit: &str) -> indicatif::ProgressBar {
-    use std::io::IsTerminal;
     let bar = indicatif::ProgressBar::hidden();
     bar.set_length(len);
-    if std::io::stderr().is_terminal() {
+    if stderr_is_terminal() {
         bar.set_style(
             indicatif::ProgressStyle::with_template(&format!(
                 "{{bar:40}} {{pos}}/{{len}} {unit} ({{eta}} left)"
@@ -206,10 +205,16 @@ fn progress_bar(len: u64, unit: &str) -> indicatif::ProgressBar {
     bar
 }
 
+/// Whether stderr is a terminal, asked once per process.
+fn stderr_is_terminal() -> bool {
+    use std::io::IsTerminal;
+    static TERMINAL: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *TERMINAL.get_or_init(|| std::io::stderr().is_terminal())
+}
+
 /// Reveal a hidden bar after its first second, on a terminal.
 fn reveal_after_a_second(bar: &indicatif::ProgressBar, started: std::time::Instant) {
-    use std::io::IsTerminal;
-    if bar.is_hidden() && started.elapsed().as_secs_f64() > 1.0 && std::io::stderr().is_terminal() {
+    if stderr_is_terminal() && bar.is_hidden() && started.elapsed().as_secs_f64() > 1.0 {
         bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
     }
 }
@@ -488,8 +493,12 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         }
         Command::Plot { file, out } => {
             let out = out.unwrap_or_else(|| file.with_extension("png"));
-            crate::figures::plot_log(&file, &out)
+            // An unreadable or foreign log is bad input; failing to draw or write is a run failure.
+            crate::log::read_topic(&file, crate::log::topics::CARTESIAN)
                 .map_err(|e| CliError::Input(format!("{}: {e:#}", file.display())))?;
+            crate::figures::plot_log(&file, &out).map_err(|e| {
+                CliError::Run(e.context(format!("cannot plot to {}", out.display())))
+            })?;
             println!("wrote {}", out.display());
         }
         Command::Bench { seconds, json } => {

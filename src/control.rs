@@ -169,6 +169,9 @@ pub struct NnConfig {
     /// Skip training on periods when the actuators saturated (anti-windup): v then measures the
     /// clipping, not the network's output.
     pub pause_when_saturated: bool,
+    /// Control periods of actuation delay the training accounts for: v is paired with the input
+    /// whose Φ acted over the measured period (0: the paper's pairing with the latest Φ).
+    pub train_delay_periods: usize,
 }
 
 /// The PD gains of eq. (6).
@@ -252,6 +255,10 @@ pub struct Compensator<const N: usize> {
     /// G at the previous instant, the one whose Φ produced the motion now measured.
     prev_g: Option<MatN<N>>,
     learning: bool,
+    /// The inputs of the last `train_delay_periods + 1` instants, a ring indexed by instant.
+    past_inputs: Vec<f64>,
+    /// Instants seen so far.
+    instants: usize,
 }
 
 impl<const N: usize> Compensator<N> {
@@ -260,6 +267,7 @@ impl<const N: usize> Compensator<N> {
         let mut sizes = vec![3 * N];
         sizes.extend(&cfg.hidden);
         sizes.push(N);
+        let past = 3 * N * (cfg.train_delay_periods + 1);
         Self {
             net: Mlp::new(&sizes, cfg.activation, cfg.seed),
             kp_train: kp * cfg.kp_train_factor,
@@ -268,6 +276,8 @@ impl<const N: usize> Compensator<N> {
             history: [VecN::zeros(); 2],
             prev_g: None,
             learning: true,
+            past_inputs: vec![0.0; past],
+            instants: 0,
         }
     }
 
@@ -289,9 +299,22 @@ impl<const N: usize> Compensator<N> {
             self.history = [des.x, des.x];
         }
         let paused = saturated && self.cfg.pause_when_saturated;
-        if let (Some(v), Some(g), true, false) = (v, self.prev_g, self.learning, paused) {
-            // I = ½ vᵀv with v = d − GΦ, so ∂I/∂Φ = −Gᵀv (eqs. 22–23); the net still holds the
-            // forward pass of the previous instant, whose Φ this v measures.
+        let d = self.cfg.train_delay_periods;
+        let n_in = 3 * N;
+        // The ring slot of this instant holds, until overwritten below, the input of instant
+        // k − 1 − d: the one whose Φ acted over the last period when the actuation lags d periods.
+        let slot = (self.instants % (d + 1)) * n_in;
+        let acted_known = self.instants > d;
+        if let (Some(v), Some(g), true, false, true) =
+            (v, self.prev_g, self.learning, paused, acted_known)
+        {
+            // I = ½ vᵀv with v = d − GΦ, so ∂I/∂Φ = −Gᵀv (eqs. 22–23). Without delay the net still
+            // holds the forward pass of the previous instant, whose Φ this v measures; with a
+            // delay of d periods the pass of instant k − 1 − d is redone first.
+            if d > 0 {
+                let acted = &self.past_inputs[slot..slot + n_in];
+                self.net.forward(acted);
+            }
             let d_i_d_phi = -(g.transpose() * v);
             self.net.backward(d_i_d_phi.as_slice());
             self.net.update(self.cfg.eta, self.cfg.alpha); // eq. (24), descent
@@ -305,6 +328,8 @@ impl<const N: usize> Compensator<N> {
         for (k, p) in parts.iter().enumerate() {
             self.input[k * N..(k + 1) * N].copy_from_slice(p.as_slice());
         }
+        self.past_inputs[slot..slot + n_in].copy_from_slice(&self.input);
+        self.instants += 1;
         VecN::from_column_slice(self.net.forward(&self.input))
     }
 }
@@ -440,31 +465,70 @@ mod tests {
         assert!((xdd - cmd.u).norm() < 1e-10, "{xdd} vs {}", cmd.u);
     }
 
-    /// Each scheme's G is the true sensitivity of v to its Φ: perturbing Φ by δ changes the
-    /// resulting Ẍ − U (hence v) by −Gδ on the controller's own model.
+    /// Each scheme's G is the true sensitivity of v to its Φ, through the controller's own law:
+    /// a network whose output is the constant δ (output weights 0, output biases δ) changes the
+    /// acceleration of the controller's own model, hence v = U − Ẍ, by −Gδ.
     #[test]
     fn gradient_factor_is_the_sensitivity_of_v_to_phi() {
         let arm = paper_arm();
-        let q = VecN::<2>::new(0.4, 0.9);
-        let qd = VecN::<2>::new(0.2, -0.5);
-        let sing = Singularity::default();
-        let cart = arm.cartesian(&q, &qd, &sing);
-        let kp = MatN::<2>::from_diagonal_element(100.0);
-        let u = VecN::<2>::new(0.3, -0.2);
-        let accel = |phi: &VecN<2>, scheme: Scheme| {
-            let [a, b, c] = scheme.inject(phi, &kp);
-            let tau = cart.j.transpose() * (cart.d_star * (u + a) + cart.h_star + b) + c;
-            let qdd = arm.forward_dynamics(&q, &qd, &tau);
-            arm.jacobian(&q) * qdd + cart.jdot_qdot
+        let s = Sensed {
+            t_s: 0.0,
+            q: VecN::<2>::new(0.4, 0.9),
+            qd: VecN::<2>::new(0.2, -0.5),
+            saturated: false,
+        };
+        let des = Desired {
+            x: VecN::<2>::new(1.2, 1.1),
+            xd: VecN::<2>::new(0.1, 0.0),
+            xdd: VecN::<2>::new(0.3, -0.2),
         };
         let delta = VecN::<2>::new(0.01, -0.02);
+        let cfg = NnConfig {
+            hidden: vec![8],
+            activation: Activation::Sigmoid,
+            eta: 0.0,
+            alpha: 0.0,
+            kp_train_factor: 1.0,
+            inputs: NnInputs::Desired,
+            seed: 1,
+            pause_when_saturated: true,
+            train_delay_periods: 0,
+        };
+        let gains = Gains::diag([100.0; 2], [20.0; 2]);
+        let accel_of = |tau: &VecN<2>| {
+            let qdd = arm.forward_dynamics(&s.q, &s.qd, tau);
+            arm.jacobian(&s.q) * qdd + arm.jdot_qdot(&s.q, &s.qd)
+        };
+        let make = |scheme| {
+            CartesianController::new(
+                scheme,
+                arm,
+                gains,
+                Singularity::default(),
+                0.01,
+                0.0,
+                Some(cfg.clone()),
+            )
+        };
+        let base = make(Scheme::Ct).control(&s, &des);
         for scheme in Scheme::NN {
-            let g = scheme.gradient_factor(&cart, &kp);
-            // v = U − Ẍ on this model, so δv = −(Ẍ(δ) − Ẍ(0)).
-            let dv = -(accel(&delta, scheme) - accel(&VecN::zeros(), scheme));
+            let mut c = make(scheme);
+            let w = c.nn.as_mut().unwrap().net.weights_mut();
+            let n = w.len();
+            // The output layer is the last 2 × (8 + 1) weights: row j is 8 weights then a bias.
+            w[n - 18..].fill(0.0);
+            w[n - 10] = delta[0];
+            w[n - 1] = delta[1];
+            let cmd = c.control(&s, &des);
+            assert_eq!(cmd.phi, delta, "{scheme}: the network did not output δ");
+            let g = scheme.gradient_factor(
+                &arm.cartesian(&s.q, &s.qd, &Singularity::default()),
+                &gains.kp,
+            );
+            let dv = -(accel_of(&cmd.tau) - accel_of(&base.tau));
             assert!(
                 (dv + g * delta).norm() < 1e-10,
-                "{scheme}: {dv} vs {}",
+                "{scheme}: δv = {dv}, −Gδ = {}",
                 -(g * delta)
             );
         }

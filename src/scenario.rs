@@ -161,6 +161,9 @@ pub struct NnFile {
     /// Skip training while the actuators saturate (anti-windup; no effect without torque limits).
     #[serde(default = "yes")]
     pub pause_when_saturated: bool,
+    /// Periods of actuation delay the training accounts for (0: none, as in the paper).
+    #[serde(default)]
+    pub train_delay_periods: usize,
 }
 
 fn yes() -> bool {
@@ -433,6 +436,26 @@ fn apply_override(root: &mut toml::Table, file: &str, spec: &str) -> Result<(), 
     Ok(())
 }
 
+/// The dotted key of the first NaN or infinite float in a TOML value, if any.
+fn first_non_finite(v: &toml::Value, path: &str) -> Option<String> {
+    let join = |k: &str| {
+        if path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{path}.{k}")
+        }
+    };
+    match v {
+        toml::Value::Float(x) if !x.is_finite() => Some(path.to_string()),
+        toml::Value::Table(t) => t.iter().find_map(|(k, v)| first_non_finite(v, &join(k))),
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| first_non_finite(v, &format!("{path}[{i}]"))),
+        _ => None,
+    }
+}
+
 /// Merge `over` into `base`: tables key by key, anything else replaced.
 fn deep_merge(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
@@ -586,6 +609,12 @@ impl Scenario {
 
     /// Check ranges and consistency.
     pub fn validate(&self, file: &str) -> Result<(), ScenarioError> {
+        // Every number in the file must be finite: NaN would slip past every range check below.
+        if let Ok(value) = toml::Value::try_from(self)
+            && let Some(key) = first_non_finite(&value, "")
+        {
+            return Err(err(file, &key, "a finite number (not nan or inf)"));
+        }
         let a = &self.arm;
         for i in 0..LINKS {
             if !(a.lengths_m[i] > 0.0 && a.lengths_m[i].is_finite()) {
@@ -615,17 +644,20 @@ impl Scenario {
                 }
             }
             let m = &self.model;
-            for (key, v) in [
-                ("mass_factors", m.mass_factors[i]),
-                ("inertia_factors", m.inertia_factors[i]),
-            ] {
-                if !(v >= 0.0 && v.is_finite()) {
-                    return Err(err(
-                        file,
-                        &format!("model.{key}[{i}]"),
-                        format!("a non-negative factor, got {v}"),
-                    ));
-                }
+            // A massless model cannot invert D̂*: the mass factors must be positive.
+            if !(m.mass_factors[i] > 0.0) {
+                return Err(err(
+                    file,
+                    &format!("model.mass_factors[{i}]"),
+                    format!("a positive factor, got {}", m.mass_factors[i]),
+                ));
+            }
+            if !(m.inertia_factors[i] >= 0.0) {
+                return Err(err(
+                    file,
+                    &format!("model.inertia_factors[{i}]"),
+                    format!("a non-negative factor, got {}", m.inertia_factors[i]),
+                ));
             }
         }
         if a.mass_model == MassModel::Custom && (a.com_m.is_none() || a.inertia_kgm2.is_none()) {
@@ -775,14 +807,71 @@ impl Scenario {
         if self.io.q_noise_rad < 0.0 || self.io.qd_noise_radps < 0.0 {
             return Err(err(file, "io.q_noise_rad", "non-negative noise levels"));
         }
+        // The desired path must stay where the arm can reach (sampled at up to 2000 instants).
+        let (reach, inner) = {
+            let l = self.arm.lengths_m;
+            (l[0] + l[1], (l[0] - l[1]).abs())
+        };
+        let traj = self.trajectory();
+        let samples = 2000.min((t.duration_s / t.control_period_s).round().max(1.0) as usize);
+        for k in 0..=samples {
+            let time = t.duration_s * k as f64 / samples as f64;
+            let r = traj.sample(time).x.norm();
+            if !(r <= reach && r >= inner) {
+                return Err(err(
+                    file,
+                    "trajectory",
+                    format!(
+                        "a path within the arm's reach ({inner} to {reach} m from the base), but at t = {time:.3} s it is {r:.4} m away"
+                    ),
+                ));
+            }
+        }
+        let control_steps = (t.duration_s / t.control_period_s).round() as usize;
+        if self.controller.nn.train_delay_periods >= control_steps {
+            return Err(err(
+                file,
+                "controller.nn.train_delay_periods",
+                format!("fewer control periods than the run has ({control_steps})"),
+            ));
+        }
+        if self.io.delay_periods >= control_steps {
+            return Err(err(
+                file,
+                "io.delay_periods",
+                format!(
+                    "fewer control periods than the run has ({control_steps}), got {}",
+                    self.io.delay_periods
+                ),
+            ));
+        }
+        // A detach by name must name a payload attached before it.
+        let mut attached: Vec<(f64, &str)> = Vec::new();
+        for e in &self.events {
+            if let EventFile::AttachPayload { t_s, name, .. } = e {
+                attached.push((*t_s, name));
+            }
+        }
+        for (i, e) in self.events.iter().enumerate() {
+            if let EventFile::DetachPayload { t_s, name: Some(n) } = e
+                && !attached.iter().any(|(ta, na)| *na == n && ta <= t_s)
+            {
+                return Err(err(
+                    file,
+                    &format!("events[{i}].name"),
+                    format!("the name of a payload attached before {t_s} s, got \"{n}\""),
+                ));
+            }
+        }
         for (i, e) in self.events.iter().enumerate() {
             let key = format!("events[{i}].t_s");
-            if !(e.t_s() >= 0.0 && e.t_s() <= t.duration_s) {
+            // An event at the very end would never act: the last control instant is before it.
+            if !(e.t_s() >= 0.0 && e.t_s() < t.duration_s) {
                 return Err(err(
                     file,
                     &key,
                     format!(
-                        "a time within the run, 0 to {} s, got {}",
+                        "a time within the run, from 0 to before {} s, got {}",
                         t.duration_s,
                         e.t_s()
                     ),
@@ -973,6 +1062,7 @@ impl Scenario {
             inputs: c.nn.inputs,
             seed: self.seed,
             pause_when_saturated: c.nn.pause_when_saturated,
+            train_delay_periods: c.nn.train_delay_periods,
         };
         CartesianController::new(
             scheme,
@@ -1059,6 +1149,7 @@ impl Scenario {
                 qd_noise_radps: self.io.qd_noise_radps,
                 noise_seed: self.seed ^ 0x006e_6f69_7365, // "noise"
             },
+            max_error_m: arm.reach_m(),
         }
     }
 

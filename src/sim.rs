@@ -178,6 +178,9 @@ pub struct RunConfig<const N: usize> {
     pub events: Vec<Event>,
     /// Actuators and sensors.
     pub io: Loop<N>,
+    /// ‖E‖ past which the run counts as diverged, in m (the arm's reach: the end effector is then
+    /// farther from its target than the arm is long).
+    pub max_error_m: f64,
 }
 
 /// The result of a run.
@@ -214,7 +217,14 @@ fn divergence<const N: usize>(
     qd: &VecN<N>,
     cmd: &Command<N>,
     max_w: f64,
+    e_norm: f64,
+    max_error_m: f64,
 ) -> Option<String> {
+    if e_norm > max_error_m {
+        return Some(format!(
+            "tracking error {e_norm:.3} m passed {max_error_m} m, the arm's reach"
+        ));
+    }
     if !(q.iter().chain(qd.iter()).all(|x| x.is_finite())) {
         return Some("joint state is not finite".into());
     }
@@ -438,7 +448,14 @@ impl<const N: usize> Runner<N> {
             cmd,
         };
         emit_all(sinks, &mut self.sink_error, |s| s.record(&rec));
-        if let Some(why) = divergence(&q, &qd, &cmd, controller.weight_l1()) {
+        if let Some(why) = divergence(
+            &q,
+            &qd,
+            &cmd,
+            controller.weight_l1(),
+            rec.e_norm,
+            self.cfg.max_error_m,
+        ) {
             emit_all(sinks, &mut self.sink_error, |s| {
                 s.event(t, "diverged", &why)
             });

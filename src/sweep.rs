@@ -38,7 +38,8 @@ pub struct RandomAxis {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Axis {
-    /// The dotted scenario key, as for `--set`; `{scheme}` is replaced by the case's scheme.
+    /// The dotted scenario key, as for `--set`; `{scheme}` is replaced by the case's scheme (and
+    /// such an axis leaves `ct` and `oracle` unchanged).
     pub key: String,
     /// The listed values (TOML values: numbers, strings, arrays).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -202,6 +203,11 @@ impl Sweep {
                 let mut overrides = spec.set.clone();
                 overrides.push(format!("controller.scheme=\"{}\"", scheme.name()));
                 for (a, v) in spec.axes.iter().zip(point) {
+                    // A per-scheme key (`controller.nn.eta.{scheme}`) has nothing to set for the
+                    // controllers without a network: they run once per point, unchanged.
+                    if a.key.contains("{scheme}") && !scheme.has_nn() {
+                        continue;
+                    }
                     let key = a.key.replace("{scheme}", scheme.name());
                     overrides.push(format!("{key}={v}"));
                 }

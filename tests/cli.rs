@@ -79,6 +79,19 @@ fn bad_input_exits_2_names_the_key_and_writes_nothing() {
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
     assert!(e.contains("bad.toml") && e.contains("sed"), "{e}");
+    // Non-finite numbers and out-of-range sizes, each refused before anything is written.
+    for (set, key) in [
+        ("arm.gravity_mps2=nan", "arm.gravity_mps2"),
+        ("arm.q0_rad=[nan, 1.2]", "arm.q0_rad[0]"),
+        ("controller.kp=[inf, 100.0]", "controller.kp[0]"),
+        ("io.delay_periods=1000000000000", "io.delay_periods"),
+        ("model.mass_factors=[0.0, 1.1]", "model.mass_factors[0]"),
+    ] {
+        let o = armlab(&["run", "--set", set, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{set}: {}", stderr(&o));
+        assert!(stderr(&o).contains(key), "{set}: {}", stderr(&o));
+        assert!(!out.exists(), "{set} wrote a file");
+    }
     // An unknown scheme on the command line.
     let o = armlab(&["run", "--scheme", "nope"]);
     assert_eq!(o.status.code(), Some(2));

@@ -173,3 +173,36 @@ fn learning_rates_in_paper_toml_follow_the_measured_sweep_rule() {
         );
     }
 }
+
+#[test]
+fn the_claims_hold_with_the_other_sign_of_the_mass_error() {
+    // paper_minus10.toml: the model's masses 10% low. Claims 1 and 4, and the shared-η ordering.
+    let sc = Scenario::load(std::path::Path::new("scenarios/paper_minus10.toml"), &[]).unwrap();
+    let rows = compare(&sc);
+    let ct = by_scheme(&rows, Scheme::Ct).rms_error_late_m;
+    for s in Scheme::NN {
+        assert!(
+            by_scheme(&rows, s).rms_error_late_m < ct / 10.0,
+            "{s} does not beat ct at −10%"
+        );
+    }
+    let phi = |s| by_scheme(&rows, s).rms_phi;
+    for s in [Scheme::Tau, Scheme::Force, Scheme::U] {
+        assert!(phi(Scheme::Xd) < phi(s) / 10.0);
+    }
+    let mut shared = sc.clone();
+    for s in Scheme::NN {
+        shared.controller.nn.eta.set(s, 0.01);
+    }
+    let late: Vec<f64> = Scheme::NN
+        .iter()
+        .map(|&s| summarize(&shared, s).rms_error_late_m)
+        .collect();
+    println!(
+        "−10%, late RMS at η = 0.01: {:?} mm",
+        late.iter().map(|x| x * 1e3).collect::<Vec<_>>()
+    );
+    for w in late.windows(2) {
+        assert!(w[1] < w[0], "order broken at −10%: {late:?}");
+    }
+}

@@ -141,7 +141,7 @@ fn robustness_matrix_every_scheme_beats_ct_on_the_smooth_effects() {
         .iter()
         .map(|f| Scenario::load(f, &[]).unwrap())
         .collect();
-    assert_eq!(scenarios.len(), 15);
+    assert_eq!(scenarios.len(), 16);
     let rows = armlab::experiment::robustness(&scenarios);
     print!("{}", armlab::report::robustness_table(&rows));
     let smooth = [
