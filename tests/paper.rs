@@ -5,6 +5,24 @@ use armlab::experiment::{compare, summarize};
 use armlab::metrics::Summary;
 use armlab::scenario::Scenario;
 
+/// Late RMS error of the four NN schemes, in order, with every scheme at the same η.
+fn late_at_shared_eta(sc: &Scenario, eta: f64) -> Vec<f64> {
+    let mut sc = sc.clone();
+    for s in Scheme::NN {
+        sc.controller.nn.eta.set(s, eta);
+    }
+    let late: Vec<f64> = Scheme::NN
+        .iter()
+        .map(|&s| summarize(&sc, s).rms_error_late_m)
+        .collect();
+    println!(
+        "{}: late RMS at η = {eta}: {:?} mm",
+        sc.name,
+        late.iter().map(|x| x * 1e3).collect::<Vec<_>>()
+    );
+    late
+}
+
 fn by_scheme(rows: &[Summary], s: Scheme) -> &Summary {
     rows.iter()
         .find(|r| r.scheme == s.name())
@@ -72,19 +90,7 @@ fn at_a_shared_learning_rate_error_falls_from_scheme_one_to_four() {
     // Claim 2 ("convergence gets faster from scheme 1 to scheme 4") holds at one shared η,
     // because each scheme's gradient factor G is larger in scale than the last:
     // J D̂⁻¹ < D̂*⁻¹ < I < K_P (the effective one, though trained with K'_P).
-    let mut sc = Scenario::paper();
-    let eta = 0.01;
-    for s in Scheme::NN {
-        sc.controller.nn.eta.set(s, eta);
-    }
-    let late: Vec<f64> = Scheme::NN
-        .iter()
-        .map(|&s| summarize(&sc, s).rms_error_late_m)
-        .collect();
-    println!(
-        "late RMS at η = {eta}: {:?} mm",
-        late.iter().map(|x| x * 1e3).collect::<Vec<_>>()
-    );
+    let late = late_at_shared_eta(&Scenario::paper(), 0.01);
     for w in late.windows(2) {
         assert!(w[1] < w[0], "order broken: {late:?}");
     }
@@ -190,18 +196,7 @@ fn the_claims_hold_with_the_other_sign_of_the_mass_error() {
     for s in [Scheme::Tau, Scheme::Force, Scheme::U] {
         assert!(phi(Scheme::Xd) < phi(s) / 10.0);
     }
-    let mut shared = sc.clone();
-    for s in Scheme::NN {
-        shared.controller.nn.eta.set(s, 0.01);
-    }
-    let late: Vec<f64> = Scheme::NN
-        .iter()
-        .map(|&s| summarize(&shared, s).rms_error_late_m)
-        .collect();
-    println!(
-        "−10%, late RMS at η = 0.01: {:?} mm",
-        late.iter().map(|x| x * 1e3).collect::<Vec<_>>()
-    );
+    let late = late_at_shared_eta(&sc, 0.01);
     for w in late.windows(2) {
         assert!(w[1] < w[0], "order broken at −10%: {late:?}");
     }
