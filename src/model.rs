@@ -586,6 +586,30 @@ mod tests {
     }
 
     #[test]
+    fn two_link_uniform_rod_model_matches_spong_closed_form() {
+        // Spong, Hutchinson & Vidyasagar §7.3: links with COM at lc_i and inertia I_i about it.
+        let (m1, m2, l1, l2, g) = (0.8, 2.4, 1.0, 0.7, 9.81);
+        let arm = Arm::uniform_rods([l1, l2], [m1, m2], g);
+        let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
+        let (i1, i2) = (m1 * l1 * l1 / 12.0, m2 * l2 * l2 / 12.0);
+        for (q1, q2, w1, w2) in [(0.3, 0.9, 1.0, -2.0), (-1.2, 2.5, 0.4, 3.0)] {
+            let q = VecN::<2>::new(q1, q2);
+            let qd = VecN::<2>::new(w1, w2);
+            let c2 = q2.cos();
+            let d11 = m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2) + i1 + i2;
+            let d12 = m2 * (lc2 * lc2 + l1 * lc2 * c2) + i2;
+            let d22 = m2 * lc2 * lc2 + i2;
+            let d = MatN::<2>::new(d11, d12, d12, d22);
+            let hh = -m2 * l1 * lc2 * q2.sin();
+            let g1 = (m1 * lc1 + m2 * l1) * g * q1.cos() + m2 * lc2 * g * (q1 + q2).cos();
+            let g2 = m2 * lc2 * g * (q1 + q2).cos();
+            let h = VecN::<2>::new(hh * w2 * w2 + 2.0 * hh * w1 * w2 + g1, -hh * w1 * w1 + g2);
+            assert!((arm.mass_matrix(&q) - d).norm() < 1e-12);
+            assert!((arm.bias(&q, &qd) - h).norm() < 1e-12);
+        }
+    }
+
+    #[test]
     fn small_matrix_inverse_and_determinant_match_closed_form() {
         let m = MatN::<3>::new(2.0, 1.0, 0.5, -1.0, 3.0, 0.2, 0.4, 0.1, 1.5);
         let inv = inverse(&m).unwrap();

@@ -245,11 +245,6 @@ impl Mlp {
     pub fn weight_l1(&self) -> f64 {
         self.weight_l1
     }
-
-    /// Forget the momentum term Δw(t−1).
-    pub fn clear_momentum(&mut self) {
-        self.delta.fill(0.0);
-    }
 }
 
 #[cfg(test)]

@@ -270,22 +270,6 @@ impl<const N: usize> RapierArm<N> {
     pub fn spec(&self) -> &ArmSpec<N> {
         &self.spec
     }
-
-    /// Change a joint's limits; `None` removes them.
-    pub fn set_joint_limits(&mut self, joint: usize, limits: Option<[f64; 2]>) {
-        self.spec.limits[joint] = limits;
-        let id = self.link_id[joint];
-        let mb = self.multibody_mut();
-        let data = &mut mb.link_mut(id).expect("link exists").joint.data;
-        match limits {
-            Some(l) => {
-                data.set_limits(rp::JointAxis::AngX, l);
-            }
-            None => {
-                data.limit_axes.remove(rp::JointAxesMask::ANG_X);
-            }
-        }
-    }
 }
 
 impl<const N: usize> Plant<N> for RapierArm<N> {
