@@ -434,6 +434,28 @@ mod tests {
     use super::*;
     use crate::model::paper_arm;
 
+    /// A sensed state off the path and a desired state, shared by the tests below.
+    fn fixture() -> (Sensed<2>, Desired<2>) {
+        let s = Sensed {
+            t_s: 0.0,
+            q: VecN::<2>::new(0.4, 0.9),
+            qd: VecN::<2>::new(0.2, -0.5),
+            saturated: false,
+        };
+        let des = Desired {
+            x: VecN::<2>::new(1.2, 1.1),
+            xd: VecN::<2>::new(0.1, 0.2),
+            xdd: VecN::<2>::new(0.3, -0.2),
+        };
+        (s, des)
+    }
+
+    /// The task acceleration Ẍ (eq. 1) that torque τ gives `arm` at the sensed state.
+    fn task_accel(arm: &Arm<2>, s: &Sensed<2>, tau: &VecN<2>) -> VecN<2> {
+        let qdd = arm.forward_dynamics(&s.q, &s.qd, tau);
+        arm.task_motion(&s.q, &s.qd, &qdd).2
+    }
+
     /// With the exact model and Φ = 0, the law reproduces the model's inverse dynamics: applying
     /// its τ to the model gives Ẍ = U exactly (eq. 8).
     #[test]
@@ -448,20 +470,9 @@ mod tests {
             0.0,
             None,
         );
-        let s = Sensed {
-            t_s: 0.0,
-            q: VecN::<2>::new(0.3, 1.1),
-            qd: VecN::<2>::new(0.4, -0.7),
-            saturated: false,
-        };
-        let des = Desired {
-            x: VecN::<2>::new(1.2, 1.0),
-            xd: VecN::<2>::new(0.1, 0.2),
-            xdd: VecN::<2>::new(-0.3, 0.5),
-        };
+        let (s, des) = fixture();
         let cmd = c.control(&s, &des);
-        let qdd = arm.forward_dynamics(&s.q, &s.qd, &cmd.tau);
-        let xdd = arm.jacobian(&s.q) * qdd + arm.jdot_qdot(&s.q, &s.qd);
+        let xdd = task_accel(&arm, &s, &cmd.tau);
         assert!((xdd - cmd.u).norm() < 1e-10, "{xdd} vs {}", cmd.u);
     }
 
@@ -471,17 +482,7 @@ mod tests {
     #[test]
     fn gradient_factor_is_the_sensitivity_of_v_to_phi() {
         let arm = paper_arm();
-        let s = Sensed {
-            t_s: 0.0,
-            q: VecN::<2>::new(0.4, 0.9),
-            qd: VecN::<2>::new(0.2, -0.5),
-            saturated: false,
-        };
-        let des = Desired {
-            x: VecN::<2>::new(1.2, 1.1),
-            xd: VecN::<2>::new(0.1, 0.0),
-            xdd: VecN::<2>::new(0.3, -0.2),
-        };
+        let (s, des) = fixture();
         let delta = VecN::<2>::new(0.01, -0.02);
         let cfg = NnConfig {
             hidden: vec![8],
@@ -495,10 +496,6 @@ mod tests {
             train_delay_periods: 0,
         };
         let gains = Gains::diag([100.0; 2], [20.0; 2]);
-        let accel_of = |tau: &VecN<2>| {
-            let qdd = arm.forward_dynamics(&s.q, &s.qd, tau);
-            arm.jacobian(&s.q) * qdd + arm.jdot_qdot(&s.q, &s.qd)
-        };
         let make = |scheme| {
             CartesianController::new(
                 scheme,
@@ -525,7 +522,7 @@ mod tests {
                 &arm.cartesian(&s.q, &s.qd, &Singularity::default()),
                 &gains.kp,
             );
-            let dv = -(accel_of(&cmd.tau) - accel_of(&base.tau));
+            let dv = -(task_accel(&arm, &s, &cmd.tau) - task_accel(&arm, &s, &base.tau));
             assert!(
                 (dv + g * delta).norm() < 1e-10,
                 "{scheme}: δv = {dv}, −Gδ = {}",

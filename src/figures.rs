@@ -1974,7 +1974,7 @@ pub fn paper_figures(
         );
         p.x_range = Some(x);
         p.y_range = Some(y);
-        let des0 = sc.desired_start().x;
+        let des0 = sc.trajectory().sample(0.0).x;
         let x0 = r.records[0].x;
         let gap = (des0 - x0).norm();
         charts.push((

@@ -9,7 +9,7 @@ use crate::model::{Arm, Link, Singularity, VecN};
 use crate::nn::Activation;
 use crate::plant::{ArmSpec, JointFriction, Payload, RapierArm, RapierSettings};
 use crate::sim::{Event, EventKind, Loop, RunConfig, Timing};
-use crate::trajectory::{Circle, Desired, JointSines, MinJerk, Sine, Trajectory};
+use crate::trajectory::{Circle, JointSines, MinJerk, Sine, Trajectory};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -1151,10 +1151,5 @@ impl Scenario {
             },
             max_error_m: arm.reach_m(),
         }
-    }
-
-    /// The desired state at t = 0, for drawing.
-    pub fn desired_start(&self) -> Desired<LINKS> {
-        self.trajectory().sample(0.0)
     }
 }

@@ -5,32 +5,9 @@ use armlab::experiment::run_scenario;
 use armlab::log::{self, McapSink, topics};
 use armlab::metrics::Summary;
 use armlab::scenario::{EventFile, LINKS, Scenario};
-use armlab::sim::{Record, Sink};
+use armlab::sim::{Record, Recorder, Sink};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-
-/// A sink that keeps everything it is given.
-#[derive(Default)]
-struct Collect {
-    records: Vec<Record<LINKS>>,
-    events: Vec<(f64, String, String)>,
-    summary: Option<Summary>,
-}
-
-impl Sink<LINKS> for Collect {
-    fn record(&mut self, rec: &Record<LINKS>) -> anyhow::Result<()> {
-        self.records.push(*rec);
-        Ok(())
-    }
-    fn event(&mut self, t_s: f64, kind: &str, detail: &str) -> anyhow::Result<()> {
-        self.events.push((t_s, kind.into(), detail.into()));
-        Ok(())
-    }
-    fn finish(&mut self, summary: &Summary) -> anyhow::Result<()> {
-        self.summary = Some(summary.clone());
-        Ok(())
-    }
-}
 
 /// Passes records and events on, but never `finish`: the sink is dropped as on an error path.
 struct NoFinish(McapSink);
@@ -110,7 +87,7 @@ fn the_log_holds_every_record_exactly() {
     let (p1, p3) = (tmp("every"), tmp("every3"));
     let mut all = McapSink::create(&p1, &sc, Scheme::Tau, 1).unwrap();
     let mut third = McapSink::create(&p3, &sc, Scheme::Tau, 3).unwrap();
-    let mut got = Collect::default();
+    let mut got = Recorder::default();
     let out = run_scenario(
         &sc,
         Scheme::Tau,
@@ -293,7 +270,7 @@ fn a_diverged_run_still_gives_a_valid_log() {
     sc.controller.nn.eta.xd = 50.0;
     let p = tmp("diverged");
     let mut sink = McapSink::create(&p, &sc, Scheme::Xd, 1).unwrap();
-    let mut got = Collect::default();
+    let mut got = Recorder::default();
     let out = run_scenario(&sc, Scheme::Xd, &mut [&mut got, &mut sink], None).unwrap();
     drop(sink);
     assert!(
@@ -323,7 +300,7 @@ fn the_diverged_instant_is_logged_even_when_thinning_would_skip_it() {
     let mut sc = short_paper();
     sc.controller.nn.eta.xd = 50.0;
     let p = tmp("diverged-thinned");
-    let mut got = Collect::default();
+    let mut got = Recorder::default();
     let mut sink = McapSink::create(&p, &sc, Scheme::Xd, 7).unwrap();
     run_scenario(&sc, Scheme::Xd, &mut [&mut got, &mut sink], None).unwrap();
     drop(sink);
@@ -341,7 +318,7 @@ fn a_log_dropped_without_finish_is_still_valid() {
     let sc = short_paper();
     let p = tmp("dropped");
     let mut sink = NoFinish(McapSink::create(&p, &sc, Scheme::U, 2).unwrap());
-    let mut got = Collect::default();
+    let mut got = Recorder::default();
     run_scenario(&sc, Scheme::U, &mut [&mut got, &mut sink], None).unwrap();
     drop(sink);
     let info = log::inspect(&p).unwrap();
@@ -459,7 +436,7 @@ fn record_cost_and_writer_throughput() {
     let mut sc = Scenario::paper();
     sc.timing.duration_s = 20.0;
     sc.timing.control_period_s = 0.001;
-    let mut got = Collect::default();
+    let mut got = Recorder::default();
     run_scenario(&sc, Scheme::Tau, &mut [&mut got], None).unwrap();
     let n = got.records.len();
     let p = tmp("throughput");

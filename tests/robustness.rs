@@ -6,6 +6,16 @@ use armlab::scenario::Scenario;
 use armlab::sim::Recorder;
 use std::path::Path;
 
+/// The paper scenario over the suite's 16 s, the baseline each robustness file changes.
+fn paper_16s() -> Scenario {
+    Scenario::parse(
+        armlab::scenario::PAPER_TOML,
+        "paper",
+        &["timing.duration_s=16.0".into()],
+    )
+    .unwrap()
+}
+
 fn load(f: &str) -> Scenario {
     Scenario::load(Path::new(f), &[]).unwrap_or_else(|e| panic!("{e}"))
 }
@@ -82,12 +92,7 @@ fn joint_limit_is_respected_under_every_controller() {
 
 #[test]
 fn unmodelled_friction_raises_computed_torque_error_with_its_level() {
-    let base = Scenario::parse(
-        armlab::scenario::PAPER_TOML,
-        "paper",
-        &["timing.duration_s=16.0".into()],
-    )
-    .unwrap();
+    let base = paper_16s();
     let e = |sc: &Scenario| summarize(sc, Scheme::Ct).rms_error_late_m;
     let (e0, e1, e2) = (
         e(&base),
@@ -106,13 +111,9 @@ fn unmodelled_friction_raises_computed_torque_error_with_its_level() {
 #[test]
 fn coarse_physics_moves_computed_torque_error_by_less_than_the_model_error_does() {
     // The engine's integration error at h = 5 ms is small next to the 10% mass error: ct's late
-    // error changes by under 10%, while the oracle's (no model error) grows several-fold.
-    let base = Scenario::parse(
-        armlab::scenario::PAPER_TOML,
-        "paper",
-        &["timing.duration_s=16.0".into()],
-    )
-    .unwrap();
+    // error changes by under 10% (measured 0.7%), while the oracle's, which has no model error to
+    // hide it, grows by more than 20% (measured 41%: 0.120 → 0.170 mm).
+    let base = paper_16s();
     let coarse = load("scenarios/robustness/coarse_physics.toml");
     let ct = |sc: &Scenario| summarize(sc, Scheme::Ct).rms_error_late_m;
     let oracle = |sc: &Scenario| summarize(sc, Scheme::Oracle).rms_error_late_m;
