@@ -6,7 +6,7 @@ use armlab::arm::{Singularity, VecN, paper_arm};
 use armlab::control::nn::{Activation, Mlp};
 use armlab::control::{Controller, Scheme, Sensed};
 use armlab::log::McapSink;
-use armlab::plant::{AnalyticArm, ArmSpec, Plant, RapierArm, RapierSettings};
+use armlab::plant::{AnalyticArm, ArmSpec, Plant, PlantView, RapierArm, RapierSettings};
 use armlab::scenario::LINKS;
 use armlab::sim::{Runner, Sink, Step};
 use criterion::{Criterion, criterion_group, criterion_main};

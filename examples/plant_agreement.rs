@@ -5,7 +5,7 @@
 //! energy drift over 10 s of free swing.
 
 use armlab::arm::{VecN, paper_arm};
-use armlab::plant::{AnalyticArm, ArmSpec, Plant, RapierArm, RapierSettings};
+use armlab::plant::{AnalyticArm, ArmSpec, Plant, PlantView, RapierArm, RapierSettings};
 
 fn main() {
     let q0 = VecN::<2>::new(-std::f64::consts::FRAC_PI_2 + 0.4, 0.5);

@@ -9,7 +9,7 @@
 
 use armlab::arm::VecN;
 use armlab::control::Scheme;
-use armlab::plant::{JointFriction, Payload, Plant};
+use armlab::plant::{JointFriction, Payload, Plant, PlantView};
 use armlab::sim::{Runner, Step};
 use nalgebra::Vector2;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -44,14 +44,9 @@ static GLOBAL: Counting = Counting;
 /// A plant whose `step` is not counted; every other call is.
 struct EngineUncounted<P>(P);
 
-impl<P: Plant<2>> Plant<2> for EngineUncounted<P> {
+impl<P: Plant<2>> PlantView<2> for EngineUncounted<P> {
     fn set_torque(&mut self, tau: &VecN<2>) {
         self.0.set_torque(tau)
-    }
-    fn step(&mut self, dt: f64) {
-        PAUSED.store(true, Ordering::Relaxed);
-        self.0.step(dt);
-        PAUSED.store(false, Ordering::Relaxed);
     }
     fn time_s(&self) -> f64 {
         self.0.time_s()
@@ -76,6 +71,14 @@ impl<P: Plant<2>> Plant<2> for EngineUncounted<P> {
     }
     fn set_external_force(&mut self, f: Vector2<f64>) {
         self.0.set_external_force(f)
+    }
+}
+
+impl<P: Plant<2>> Plant<2> for EngineUncounted<P> {
+    fn step(&mut self, dt: f64) {
+        PAUSED.store(true, Ordering::Relaxed);
+        self.0.step(dt);
+        PAUSED.store(false, Ordering::Relaxed);
     }
 }
 

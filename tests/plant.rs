@@ -2,7 +2,7 @@
 
 use armlab::arm::{Arm, VecN, paper_arm};
 use armlab::plant::{
-    AnalyticArm, ArmSpec, JointFriction, Payload, Plant, RapierArm, RapierSettings,
+    AnalyticArm, ArmSpec, JointFriction, Payload, Plant, PlantView, RapierArm, RapierSettings,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -1,10 +1,13 @@
-//! The plants a controller acts on, behind one small trait: the true rapier2d multibody arm
-//! ([`RapierArm`]), and an RK4 integration of the analytic model ([`AnalyticArm`]) that serves as
-//! the reference and the speed limit.
+//! The plants a controller acts on, behind two small traits ([`PlantView`] to read and drive an
+//! arm, [`Plant`] to also step it): the true rapier2d multibody arm ([`RapierArm`]), many such
+//! arms sharing one rapier world ([`RapierBatch`]), and an RK4 integration of the analytic model
+//! ([`AnalyticArm`]) that serves as the reference and the speed limit.
 
+pub mod batch;
 pub mod rapier;
 pub mod rk4;
 
+pub use batch::{ArmId, BatchArm, RapierBatch, WorldKey};
 pub use rapier::{RapierArm, RapierSettings};
 pub use rk4::{AnalyticArm, AnalyticPlantError};
 
@@ -82,12 +85,12 @@ impl<const N: usize> ArmSpec<N> {
     }
 }
 
-/// A simulated arm: joint torques in, sensed joint and end-effector state out.
-pub trait Plant<const N: usize> {
+/// An arm as the control loop sees it between physics steps: its state, its torque, and the
+/// effects that scheduled events change. It does not step itself: a stand-alone plant adds that
+/// ([`Plant`]); an arm of a [`RapierBatch`] is stepped together with the rest of its world.
+pub trait PlantView<const N: usize> {
     /// Hold these joint torques, in N·m, until they are set again.
     fn set_torque(&mut self, tau_nm: &VecN<N>);
-    /// Advance the simulation by `dt_s` seconds.
-    fn step(&mut self, dt_s: f64);
     /// Simulated time, in s.
     fn time_s(&self) -> f64;
     /// Joint angles, in rad (unwrapped).
@@ -104,4 +107,10 @@ pub trait Plant<const N: usize> {
     fn set_joint_friction(&mut self, joint: usize, friction: JointFriction);
     /// Hold an external force, in N, on the end effector until it is set again.
     fn set_external_force(&mut self, force_n: Vector2<f64>);
+}
+
+/// A simulated arm that steps itself: joint torques in, sensed joint and end-effector state out.
+pub trait Plant<const N: usize>: PlantView<N> {
+    /// Advance the simulation by `dt_s` seconds.
+    fn step(&mut self, dt_s: f64);
 }

@@ -1,6 +1,6 @@
 //! The reference plant: the analytic model integrated with classic fourth-order Runge–Kutta.
 
-use super::{ArmSpec, JointFriction, Payload, Plant};
+use super::{ArmSpec, JointFriction, Payload, Plant, PlantView};
 use crate::arm::{Arm, VecN};
 use nalgebra::Vector2;
 
@@ -71,23 +71,9 @@ impl<const N: usize> AnalyticArm<N> {
     }
 }
 
-impl<const N: usize> Plant<N> for AnalyticArm<N> {
+impl<const N: usize> PlantView<N> for AnalyticArm<N> {
     fn set_torque(&mut self, tau_nm: &VecN<N>) {
         self.tau_nm = *tau_nm;
-    }
-
-    fn step(&mut self, dt: f64) {
-        let (q, v) = (self.q, self.qd);
-        let a1 = self.accel(&q, &v);
-        let (q2, v2) = (q + v * (0.5 * dt), v + a1 * (0.5 * dt));
-        let a2 = self.accel(&q2, &v2);
-        let (q3, v3) = (q + v2 * (0.5 * dt), v + a2 * (0.5 * dt));
-        let a3 = self.accel(&q3, &v3);
-        let (q4, v4) = (q + v3 * dt, v + a3 * dt);
-        let a4 = self.accel(&q4, &v4);
-        self.q = q + (v + v2 * 2.0 + v3 * 2.0 + v4) * (dt / 6.0);
-        self.qd = v + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (dt / 6.0);
-        self.time_s += dt;
     }
 
     fn time_s(&self) -> f64 {
@@ -121,5 +107,21 @@ impl<const N: usize> Plant<N> for AnalyticArm<N> {
 
     fn set_external_force(&mut self, force_n: Vector2<f64>) {
         self.force_n = force_n;
+    }
+}
+
+impl<const N: usize> Plant<N> for AnalyticArm<N> {
+    fn step(&mut self, dt: f64) {
+        let (q, v) = (self.q, self.qd);
+        let a1 = self.accel(&q, &v);
+        let (q2, v2) = (q + v * (0.5 * dt), v + a1 * (0.5 * dt));
+        let a2 = self.accel(&q2, &v2);
+        let (q3, v3) = (q + v2 * (0.5 * dt), v + a2 * (0.5 * dt));
+        let a3 = self.accel(&q3, &v3);
+        let (q4, v4) = (q + v3 * dt, v + a3 * dt);
+        let a4 = self.accel(&q4, &v4);
+        self.q = q + (v + v2 * 2.0 + v3 * 2.0 + v4) * (dt / 6.0);
+        self.qd = v + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (dt / 6.0);
+        self.time_s += dt;
     }
 }

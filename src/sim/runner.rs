@@ -10,7 +10,7 @@ use super::metrics::{Metrics, Summary};
 use super::sink::{Record, Sink};
 use crate::arm::VecN;
 use crate::control::{Command, Controller, Sensed};
-use crate::plant::{Payload, Plant};
+use crate::plant::{Payload, Plant, PlantView};
 use crate::trajectory::Trajectory;
 use nalgebra::Vector2;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -125,8 +125,10 @@ pub enum Step {
 /// The loop's state, advanced one control period at a time by [`Runner::step`].
 ///
 /// It owns only bookkeeping (clock, events, I/O effects, metrics); plant, controller, path and
-/// sinks are lent to each call, so the same pieces can be driven step by step (benchmarks, or
-/// many arms sharing one physics world) or to the end ([`run`]).
+/// sinks are lent to each call, so the same pieces can be driven step by step (benchmarks), to
+/// the end ([`run`]), or as one arm of many sharing a physics world: [`Runner::control_instant`]
+/// and [`Runner::before_physics_step`] need only a [`PlantView`], which an arm of a
+/// [`RapierBatch`](crate::plant::RapierBatch) is, while the world steps every arm at once.
 pub struct Runner<const N: usize> {
     cfg: RunConfig<N>,
     k: usize,
@@ -193,7 +195,12 @@ impl<const N: usize> Runner<N> {
     }
 
     /// Apply one scheduled event to plant and controller.
-    fn apply(&mut self, kind: &EventKind, plant: &mut dyn Plant<N>, ctl: &mut dyn Controller<N>) {
+    fn apply(
+        &mut self,
+        kind: &EventKind,
+        plant: &mut dyn PlantView<N>,
+        ctl: &mut dyn Controller<N>,
+    ) {
         match kind {
             EventKind::AttachPayload { name, payload } => {
                 self.payloads.push((name.clone(), *payload));
@@ -233,7 +240,7 @@ impl<const N: usize> Runner<N> {
     fn apply_events(
         &mut self,
         t: f64,
-        plant: &mut dyn Plant<N>,
+        plant: &mut dyn PlantView<N>,
         controller: &mut dyn Controller<N>,
         sinks: &mut [&mut dyn Sink<N>],
     ) {
@@ -254,7 +261,7 @@ impl<const N: usize> Runner<N> {
     /// physics steps are due ([`Runner::before_physics_step`], then [`Runner::end_period`]).
     pub fn control_instant(
         &mut self,
-        plant: &mut dyn Plant<N>,
+        plant: &mut dyn PlantView<N>,
         controller: &mut dyn Controller<N>,
         traj: &dyn Trajectory<N>,
         sinks: &mut [&mut dyn Sink<N>],
@@ -324,7 +331,7 @@ impl<const N: usize> Runner<N> {
     }
 
     /// Ready the plant for its next physics step (ends a force pulse that is over).
-    pub fn before_physics_step(&mut self, plant: &mut dyn Plant<N>) {
+    pub fn before_physics_step(&mut self, plant: &mut dyn PlantView<N>) {
         let dt = self.cfg.timing.physics_dt_s;
         if let Some(end) = self.pulse_end
             && plant.time_s() >= end - 0.5 * dt
