@@ -67,6 +67,9 @@ pub enum Command {
         /// Log every Nth control instant.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
         log_every: u64,
+        /// Cases sharing one rapier world per thread (1: a world per case); results are identical for any value.
+        #[arg(long, default_value_t = crate::experiment::batch::DEFAULT_BATCH as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        batch: u64,
         /// Print a JSON array with one summary per controller.
         #[arg(long)]
         json: bool,
@@ -92,6 +95,9 @@ pub enum Command {
         /// Worker threads (default: all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Cases sharing one rapier world per thread (1: a world per case); results are identical for any value.
+        #[arg(long, default_value_t = crate::experiment::batch::DEFAULT_BATCH as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        batch: u64,
         /// Write sweep.csv and sweep.json here.
         #[arg(long)]
         out_dir: Option<PathBuf>,
@@ -160,6 +166,9 @@ pub enum Command {
         /// Override a key in every scenario of the suite: --set controller.nn.eta.u=0.1
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Cases sharing one rapier world per thread (1: a world per case); results are identical for any value.
+        #[arg(long, default_value_t = crate::experiment::batch::DEFAULT_BATCH as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        batch: u64,
         /// Print JSON.
         #[arg(long)]
         json: bool,

@@ -84,25 +84,33 @@ pub fn compare(
     scenario: &ScenarioArgs,
     out_dir: Option<&Path>,
     log_every: u64,
+    batch: usize,
     json: bool,
 ) -> Result<()> {
     let sc = scenario.load()?;
+    let cases = experiment::every_controller(&sc);
     let rows = match out_dir {
         Some(dir) => {
             create_dir(dir)?;
             let stop = stop_flag();
             let par = Parallel {
                 stop: Some(&stop),
+                batch,
                 ..Parallel::default()
             };
-            let cases = experiment::every_controller(&sc);
             experiment::summaries_with(&cases, par, |i| {
                 let s = cases[i].scheme;
                 let path = dir.join(format!("{}_{s}.mcap", sc.name));
                 McapSink::create(&path, &sc, s, log_every as usize)
             })?
         }
-        None => experiment::compare(&sc),
+        None => {
+            let par = Parallel {
+                batch,
+                ..Parallel::default()
+            };
+            experiment::summaries_with(&cases, par, |_| Ok(()))?
+        }
     };
     if !json {
         println!("scenario: {}", sc.name);
@@ -139,9 +147,10 @@ pub fn validate(files: &[PathBuf]) -> Result<()> {
 }
 
 /// `armlab sweep`: with `--mcap`, each case's log is written in the same pass that runs it.
+/// `par` gives the threads and the batch size; the progress bar is added here.
 pub fn sweep(
     file: &Path,
-    threads: usize,
+    par: Parallel<'_>,
     out_dir: Option<&Path>,
     mcap: bool,
     shard: Option<(usize, usize)>,
@@ -155,9 +164,8 @@ pub fn sweep(
     let bar = CaseBar::new(sw.shard(i, n).len());
     let tick = || bar.tick();
     let par = Parallel {
-        threads,
         progress: Some(&tick),
-        stop: None,
+        ..par
     };
     let out = match out_dir.filter(|_| mcap) {
         Some(dir) => sw.run_with(i, n, par, |case, sc| {
@@ -255,9 +263,13 @@ pub fn bench_rss(seconds: f64) -> Result<()> {
 }
 
 /// `armlab robustness`.
-pub fn robustness(dir: &Path, set: &[String], json: bool) -> Result<()> {
+pub fn robustness(dir: &Path, set: &[String], batch: usize, json: bool) -> Result<()> {
     let scenarios = load_suite(dir, set)?;
-    let rows = run_suite(&scenarios, Parallel::default())?;
+    let par = Parallel {
+        batch,
+        ..Parallel::default()
+    };
+    let rows = run_suite(&scenarios, par)?;
     print(&exporter(json).robustness(&rows));
     Ok(())
 }

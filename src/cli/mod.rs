@@ -11,6 +11,7 @@ pub mod progress;
 pub use args::{Cli, Command, ScenarioArgs};
 
 use crate::error::Error;
+use crate::experiment::Parallel;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -59,18 +60,37 @@ pub fn execute(cli: Cli) -> Result<(), Error> {
             scenario,
             out_dir,
             log_every,
+            batch,
             json,
-        } => compare(&scenario, out_dir.as_deref(), log_every, json),
+        } => compare(
+            &scenario,
+            out_dir.as_deref(),
+            log_every,
+            batch as usize,
+            json,
+        ),
         Command::Inspect { file, json } => inspect(&file, json),
         Command::Validate { files } => validate(&files),
         Command::Sweep {
             file,
             threads,
+            batch,
             out_dir,
             mcap,
             shard,
             json,
-        } => sweep(&file, threads, out_dir.as_deref(), mcap, shard, json),
+        } => sweep(
+            &file,
+            Parallel {
+                threads,
+                batch: batch as usize,
+                ..Parallel::default()
+            },
+            out_dir.as_deref(),
+            mcap,
+            shard,
+            json,
+        ),
         Command::SweepMerge {
             dirs,
             out_dir,
@@ -84,6 +104,11 @@ pub fn execute(cli: Cli) -> Result<(), Error> {
         Command::Plot { file, out } => plot(&file, out),
         Command::Bench { seconds, json } => bench(seconds, json),
         Command::BenchRss { seconds } => bench_rss(seconds),
-        Command::Robustness { dir, set, json } => robustness(&dir, &set, json),
+        Command::Robustness {
+            dir,
+            set,
+            batch,
+            json,
+        } => robustness(&dir, &set, batch as usize, json),
     }
 }

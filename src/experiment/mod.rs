@@ -2,11 +2,13 @@
 //! [`run_many`] that every multi-run command shares (compare, robustness, sweeps, reproduce,
 //! benchmarks).
 //!
+//! - [`batch`]: how [`run_many`] runs many cases in one rapier world per thread;
 //! - [`robustness`]: every controller on every scenario of a suite;
 //! - [`sweep`]: sweep files, their cases, shards and merging;
 //! - [`claims`]: the paper's claims and the README's headline verdicts, decided in one place;
 //! - [`paper`]: every controller recorded on one scenario, and the evidence for the claims.
 
+pub mod batch;
 pub mod claims;
 pub mod paper;
 pub mod robustness;
@@ -65,6 +67,19 @@ pub struct Parallel<'a> {
     /// When set from outside (a signal handler), every running case stops at its next control
     /// instant, finalising its sinks, and cases not yet started are not run.
     pub stop: Option<&'a AtomicBool>,
+    /// Cases sharing one rapier world per thread (B); 0 picks [`batch::DEFAULT_BATCH`], 1 gives
+    /// every case a world of its own. Results are the same for every B.
+    pub batch: usize,
+}
+
+impl Parallel<'_> {
+    /// The batch size in effect: [`Parallel::batch`], with 0 read as [`batch::DEFAULT_BATCH`].
+    pub fn batch_size(&self) -> usize {
+        match self.batch {
+            0 => batch::DEFAULT_BATCH,
+            b => b,
+        }
+    }
 }
 
 /// The sinks of one case, made on the thread that runs it and handed back with its outcome.
@@ -104,7 +119,11 @@ impl<A: CaseSinks> CaseSinks for Option<A> {
 pub type CaseResult<S> = Option<anyhow::Result<(Outcome, S)>>;
 
 /// Run every case on a thread pool, each with the sinks `make(i)` builds for case `i`; results
-/// come back in the order of `cases`, so the output is the same on any number of threads.
+/// come back in the order of `cases`, so the output is the same on any number of threads and for
+/// any batch size.
+///
+/// By default up to [`batch::DEFAULT_BATCH`] cases share one rapier world per thread (see
+/// [`batch`]); with [`Parallel::batch`] = 1 each case gets a world of its own.
 ///
 /// ```
 /// use armlab::control::Scheme;
@@ -142,7 +161,14 @@ where
         }
         Some(result)
     };
-    let all = || (0..cases.len()).into_par_iter().map(one).collect();
+    let batch = par.batch_size();
+    let all = || {
+        if batch == 1 {
+            (0..cases.len()).into_par_iter().map(one).collect()
+        } else {
+            batch::run_batched(cases, par, batch, &make)
+        }
+    };
     if par.threads == 0 {
         return Ok(all());
     }

@@ -316,7 +316,8 @@ impl<const N: usize> PlantView<N> for RapierArm<N> {
     }
 
     fn set_joint_friction(&mut self, joint: usize, friction: JointFriction) {
-        self.arm.set_joint_friction(&mut self.world, joint, friction);
+        self.arm
+            .set_joint_friction(&mut self.world, joint, friction);
     }
 
     fn set_external_force(&mut self, force_n: Vector2<f64>) {

@@ -5,7 +5,7 @@ use super::schema::{EventFile, MassModel, TrajectoryFile};
 use super::{LINKS, Scenario};
 use crate::arm::{Arm, Link, Singularity, VecN};
 use crate::control::{CartesianController, Controller, Gains, NnConfig, Scheme};
-use crate::plant::{ArmSpec, JointFriction, Payload, RapierArm, RapierSettings};
+use crate::plant::{ArmSpec, JointFriction, Payload, RapierArm, RapierSettings, WorldKey};
 use crate::sim::{Event, EventKind, Io, RunConfig, Timing};
 use crate::trajectory::{JointSines, MinJerk, Trajectory};
 use rand::{Rng, SeedableRng};
@@ -74,14 +74,25 @@ impl Scenario {
         }
     }
 
+    /// The rapier solver settings.
+    pub fn rapier_settings(&self) -> RapierSettings {
+        RapierSettings {
+            substeps: self.arm.solver.substeps,
+            pgs_iterations: self.arm.solver.pgs_iterations,
+        }
+    }
+
     /// The rapier plant.
     pub fn rapier_plant(&self) -> RapierArm<LINKS> {
-        RapierArm::new(
-            self.arm_spec(),
-            RapierSettings {
-                substeps: self.arm.solver.substeps,
-                pgs_iterations: self.arm.solver.pgs_iterations,
-            },
+        RapierArm::new(self.arm_spec(), self.rapier_settings())
+    }
+
+    /// The physics settings this scenario's arm needs of a rapier world it shares with others.
+    pub fn world_key(&self) -> WorldKey {
+        WorldKey::new(
+            self.rapier_settings(),
+            self.timing.physics_dt_s,
+            self.arm.gravity_mps2,
         )
     }
 

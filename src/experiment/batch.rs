@@ -1,0 +1,235 @@
+//! [`run_many`](super::run_many)'s batched path: many cases share one rapier world per thread.
+//!
+//! Cases are grouped by the physics settings a world holds for all its arms ([`WorldKey`]: dt,
+//! substeps, PGS iterations, gravity). Each worker thread keeps one [`RapierBatch`] of up to B
+//! arms and refills it from its group's queue as cases end, so the world stays full and only B
+//! cases per thread are ever in flight (memory stays flat in the number of cases). The world steps
+//! once per physics step for all its arms; each arm's [`Runner`] opens its own control periods,
+//! so cases with different control periods, durations or events share a world. A case that ends,
+//! diverges or is stopped leaves the world at once and costs nothing more.
+//!
+//! Every arm's physics is bit-identical to the same case in a world of its own (see
+//! [`crate::plant::batch`]); results therefore do not depend on B, on the thread count or on
+//! which cases happened to share a world.
+
+use super::{Case, CaseResult, CaseSinks, Parallel};
+use crate::control::{Controller, Scheme};
+use crate::plant::{ArmId, RapierBatch, WorldKey};
+use crate::scenario::LINKS;
+use crate::sim::{Outcome, Runner, Step};
+use crate::trajectory::Trajectory;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// Arms per world per thread when [`Parallel::batch`] is 0.
+///
+/// The cost per arm-step falls with B and flattens past a few dozen arms (README,
+/// "Performance"); 32 takes most of the gain while a 2-thread machine still gets two full
+/// worlds from a sweep of 64 cases.
+pub const DEFAULT_BATCH: usize = 32;
+
+/// The cases of one world key, with the queue the workers take them from.
+struct Group {
+    key: WorldKey,
+    /// Indices into the cases, in case order.
+    cases: Vec<usize>,
+    /// The next position in `cases` to start.
+    next: AtomicUsize,
+    /// Arms per world for this group: B, or fewer so that every worker gets some.
+    slots: usize,
+}
+
+/// One case in flight: its arm in the world and everything its runner is lent.
+struct Flight<S> {
+    index: usize,
+    arm: ArmId,
+    scheme: Scheme,
+    runner: Runner<LINKS>,
+    controller: Box<dyn Controller<LINKS> + Send>,
+    traj: Box<dyn Trajectory<LINKS> + Send + Sync>,
+    sinks: S,
+    /// Physics steps left in the current control period; 0 when a control instant is due.
+    left: usize,
+    /// This case's share of the wall time of the world steps it took part in, in s.
+    wall_s: f64,
+}
+
+impl<S: CaseSinks> Flight<S> {
+    /// Close the run: its sinks' `finish`, its outcome.
+    fn finish(mut self, end: Step, interrupted: bool) -> anyhow::Result<(Outcome, S)> {
+        let outcome = self.runner.finish(
+            self.scheme,
+            end,
+            interrupted,
+            self.wall_s,
+            &mut self.sinks.sinks(),
+        )?;
+        Ok((outcome, self.sinks))
+    }
+}
+
+/// Run `cases` batched, B arms per world, on the current rayon pool; results in case order, with
+/// `None` for the cases a stop request kept from starting.
+pub(super) fn run_batched<S, F>(
+    cases: &[Case<'_>],
+    par: Parallel<'_>,
+    batch: usize,
+    make: &F,
+) -> Vec<CaseResult<S>>
+where
+    S: CaseSinks,
+    F: Fn(usize) -> anyhow::Result<S> + Sync,
+{
+    let workers = rayon::current_num_threads().max(1);
+    let mut by_key: BTreeMap<WorldKey, Vec<usize>> = BTreeMap::new();
+    for (i, c) in cases.iter().enumerate() {
+        by_key.entry(c.scenario.world_key()).or_default().push(i);
+    }
+    let groups: Vec<Group> = by_key
+        .into_iter()
+        .map(|(key, cases)| Group {
+            key,
+            slots: batch.min(cases.len().div_ceil(workers)).max(1),
+            cases,
+            next: AtomicUsize::new(0),
+        })
+        .collect();
+    let lanes = workers.min(cases.len()).max(1);
+    let done: Vec<Vec<(usize, CaseResult<S>)>> = (0..lanes)
+        .into_par_iter()
+        .map(|_| {
+            let mut out = Vec::new();
+            for g in &groups {
+                lane(cases, g, par, make, &mut out);
+            }
+            out
+        })
+        .collect();
+    let mut results: Vec<CaseResult<S>> = (0..cases.len()).map(|_| None).collect();
+    for (i, r) in done.into_iter().flatten() {
+        results[i] = r;
+    }
+    results
+}
+
+/// Start case `i`: its sinks, its arm in `world`, its controller, path and runner.
+fn start<S, F>(
+    cases: &[Case<'_>],
+    i: usize,
+    world: &mut RapierBatch<LINKS>,
+    make: &F,
+) -> anyhow::Result<Flight<S>>
+where
+    F: Fn(usize) -> anyhow::Result<S>,
+{
+    let sinks = make(i)?;
+    let c = cases[i];
+    Ok(Flight {
+        index: i,
+        arm: world.insert(c.scenario.arm_spec()),
+        scheme: c.scheme,
+        runner: Runner::new(&c.scenario.run_config()),
+        controller: c.scenario.controller(c.scheme),
+        traj: c.scenario.trajectory(),
+        sinks,
+        left: 0,
+        wall_s: 0.0,
+    })
+}
+
+/// One worker's share of a group: a world of up to `g.slots` arms, refilled from the group's
+/// queue, stepped until the queue is empty and the world has drained.
+///
+/// Each pass is one physics step of the world: the control instants that are due (a case that
+/// ends there leaves the world), every arm's pre-step bookkeeping, the world's step, and the end
+/// of the periods that are over. It mirrors [`crate::sim::run`]: a stop request is honoured at a
+/// case's next control instant, and a sink error ends its case at the end of the period.
+fn lane<S, F>(
+    cases: &[Case<'_>],
+    g: &Group,
+    par: Parallel<'_>,
+    make: &F,
+    out: &mut Vec<(usize, CaseResult<S>)>,
+) where
+    S: CaseSinks,
+    F: Fn(usize) -> anyhow::Result<S>,
+{
+    let stopped = || par.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let mut done = |i: usize, r: anyhow::Result<(Outcome, S)>| {
+        out.push((i, Some(r)));
+        if let Some(p) = par.progress {
+            p();
+        }
+    };
+    let mut world = RapierBatch::<LINKS>::new(g.key);
+    let mut flights: Vec<Flight<S>> = Vec::with_capacity(g.slots);
+    loop {
+        while flights.len() < g.slots && !stopped() {
+            let k = g.next.fetch_add(1, Ordering::Relaxed);
+            let Some(&i) = g.cases.get(k) else { break };
+            match start(cases, i, &mut world, make) {
+                Ok(f) => flights.push(f),
+                Err(e) => done(i, Err(e)),
+            }
+        }
+        if flights.is_empty() {
+            return;
+        }
+        let started = Instant::now();
+        let stop = stopped();
+        let mut j = 0;
+        while j < flights.len() {
+            let f = &mut flights[j];
+            let end = match f.left {
+                0 if stop => Some((Step::Done, true)),
+                0 => match f.runner.control_instant(
+                    &mut world.arm(f.arm),
+                    f.controller.as_mut(),
+                    f.traj.as_ref(),
+                    &mut f.sinks.sinks(),
+                ) {
+                    Step::Continue => {
+                        f.left = f.runner.steps_per_control();
+                        None
+                    }
+                    other => Some((other, false)),
+                },
+                _ => None,
+            };
+            match end {
+                Some((end, interrupted)) => {
+                    let f = flights.swap_remove(j);
+                    world.remove(f.arm);
+                    done(f.index, f.finish(end, interrupted));
+                }
+                None => j += 1,
+            }
+        }
+        if flights.is_empty() {
+            continue;
+        }
+        for f in flights.iter_mut() {
+            f.runner.before_physics_step(&mut world.arm(f.arm));
+        }
+        world.step();
+        let share = started.elapsed().as_secs_f64() / flights.len() as f64;
+        let mut j = 0;
+        while j < flights.len() {
+            let f = &mut flights[j];
+            f.wall_s += share;
+            f.left -= 1;
+            if f.left == 0 {
+                f.runner.end_period();
+                if f.runner.sink_error().is_some() {
+                    let f = flights.swap_remove(j);
+                    world.remove(f.arm);
+                    done(f.index, f.finish(Step::Continue, false));
+                    continue;
+                }
+            }
+            j += 1;
+        }
+    }
+}
