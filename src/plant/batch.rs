@@ -21,7 +21,7 @@
 //! let b = batch.insert(spec([-0.5, 1.2]));
 //! let mut alone = RapierArm::new(spec([-0.5, 1.2]), RapierSettings::default());
 //! for _ in 0..200 {
-//!     batch.arm(a).set_torque(&VecN::new(1.0, 0.5));
+//!     batch.arm(a).set_torque(&VecN::<2>::new(1.0, 0.5));
 //!     batch.step();
 //!     alone.step(1e-3);
 //! }
