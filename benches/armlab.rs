@@ -6,10 +6,12 @@ use armlab::arm::{Singularity, VecN, paper_arm};
 use armlab::control::nn::{Activation, Mlp};
 use armlab::control::{Controller, Scheme, Sensed};
 use armlab::log::McapSink;
-use armlab::plant::{AnalyticArm, ArmSpec, Plant, PlantView, RapierArm, RapierSettings};
+use armlab::plant::{
+    AnalyticArm, ArmSpec, Plant, PlantView, RapierArm, RapierBatch, RapierSettings, WorldKey,
+};
 use armlab::scenario::LINKS;
 use armlab::sim::{Runner, Sink, Step};
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 
 fn model(c: &mut Criterion) {
@@ -50,6 +52,40 @@ fn plants(c: &mut Criterion) {
             b.iter(|| r.step(1e-3))
         });
     }
+}
+
+/// The batched plant against a world per arm: B arms stepped in one world, per arm-step
+/// (criterion's throughput), for B from 1 to 256, and 16 arms each in a world of its own.
+fn batched_plant(c: &mut Criterion) {
+    let settings = RapierSettings::default();
+    let arm = paper_arm();
+    let spec = |i: usize| ArmSpec::new(arm, VecN::<2>::new(0.05 * i as f64, 1.2));
+    let hold = |s: &ArmSpec<2>| arm.bias(&s.q0, &VecN::zeros());
+    let mut g = c.benchmark_group("plant/arm-steps, 4 substeps");
+    let alone = 16;
+    let mut worlds: Vec<RapierArm<2>> = (0..alone)
+        .map(|i| {
+            let mut r = RapierArm::new(spec(i), settings);
+            r.set_torque(&hold(&spec(i)));
+            r
+        })
+        .collect();
+    g.throughput(Throughput::Elements(alone as u64));
+    g.bench_function(format!("{alone} arms, a world each"), |b| {
+        b.iter(|| worlds.iter_mut().for_each(|r| r.step(1e-3)))
+    });
+    for arms in [1, 4, 16, 32, 64, 256] {
+        let mut batch = RapierBatch::new(WorldKey::new(settings, 1e-3, arm.gravity_mps2));
+        for i in 0..arms {
+            let id = batch.insert(spec(i));
+            batch.arm(id).set_torque(&hold(&spec(i)));
+        }
+        g.throughput(Throughput::Elements(arms as u64));
+        g.bench_function(format!("{arms} arms in one world"), |b| {
+            b.iter(|| batch.step())
+        });
+    }
+    g.finish();
 }
 
 fn network(c: &mut Criterion) {
@@ -145,6 +181,6 @@ criterion_group! {
     name = benches;
     // No HTML plots: criterion's plotters backend needs system fonts, which armlab does not assume.
     config = Criterion::default().without_plots();
-    targets = model, plants, network, controllers, closed_loop, mcap_writer
+    targets = model, plants, batched_plant, network, controllers, closed_loop, mcap_writer
 }
 criterion_main!(benches);

@@ -24,18 +24,30 @@ pub struct BenchReport {
     pub loop_steps_per_s: BTreeMap<String, f64>,
     /// The closed loop (scheme u) with MCAP logging of every control instant, steps per second.
     pub loop_logged_steps_per_s: f64,
-    /// Sweep throughput on one thread, cases per second.
+    /// Sweep throughput on one thread, a rapier world per case (`--batch 1`), cases per second.
     pub sweep_cases_per_s_1_thread: f64,
-    /// Sweep throughput on all threads, cases per second.
+    /// Sweep throughput on all threads, a rapier world per case, cases per second.
     pub sweep_cases_per_s_all_threads: f64,
-    /// Threads used for the all-threads figure.
+    /// Sweep throughput on one thread, `batch_size` cases per world (the default), cases per second.
+    pub sweep_cases_per_s_batched_1_thread: f64,
+    /// Sweep throughput on all threads, `batch_size` cases per world per thread, cases per second.
+    pub sweep_cases_per_s_batched_all_threads: f64,
+    /// Cases sharing one rapier world per thread in the batched figures.
+    pub batch_size: usize,
+    /// Threads used for the all-threads figures.
     pub threads: usize,
     /// The lowest over the controllers of loop / rapier-alone steps per second (target ≥ 0.9).
     pub loop_over_rapier: f64,
     /// Logged / unlogged loop steps per second, for scheme u (target ≥ 0.75).
     pub logged_over_loop: f64,
-    /// All-threads / one-thread sweep throughput (target ≥ 1.8 on 2 cores).
+    /// Batched / unbatched sweep throughput on one thread: the gain per core of sharing a world
+    /// (target ≥ 1.5).
+    pub batched_over_unbatched: f64,
+    /// All-threads / one-thread throughput of the batched sweep, the default (target ≥ 1.8 on 2
+    /// cores).
     pub sweep_scaling: f64,
+    /// All-threads / one-thread throughput of the unbatched sweep.
+    pub sweep_scaling_unbatched: f64,
     /// Peak RSS of a short logged run, in MB (filled in by the CLI, which measures a child).
     pub peak_rss_mb_short: Option<f64>,
     /// Peak RSS of a 10× longer logged run, in MB.
@@ -143,9 +155,9 @@ pub fn loop_rate(
     steps as f64 / spent
 }
 
-/// Cases per second of a fixed batch of short paper runs on `threads` threads, through the same
-/// [`run_many`](crate::experiment::run_many) that sweeps use.
-fn sweep_rate(threads: usize, cases: &[(Scenario, Scheme)]) -> f64 {
+/// Cases per second of a fixed set of short paper runs on `threads` threads, `batch` cases per
+/// world, through the same [`run_many`](crate::experiment::run_many) that sweeps use.
+fn sweep_rate(threads: usize, batch: usize, cases: &[(Scenario, Scheme)]) -> f64 {
     use crate::experiment::{Case, Parallel, summarize_many};
     let cases: Vec<Case> = cases
         .iter()
@@ -157,6 +169,7 @@ fn sweep_rate(threads: usize, cases: &[(Scenario, Scheme)]) -> f64 {
     let start = Instant::now();
     let par = Parallel {
         threads,
+        batch,
         ..Parallel::default()
     };
     std::hint::black_box(summarize_many(&cases, par).expect("a thread pool"));
@@ -179,10 +192,14 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
     let sc = scenario(60.0);
     let reps = 5;
     let threads = rayon::current_num_threads().max(1);
-    // 12 items per repetition: 2 plants, 6 loops, 1 logged loop, 2 sweeps (~3 budgets).
+    // 9 budgeted items per repetition (2 plants, 6 loops, 1 logged loop), plus 4 sweeps of a
+    // fixed size (about 3 budgets at the default).
     let budget = (seconds / (reps as f64 * 12.0)).max(0.02);
-    let short = scenario(2.0);
-    let batch: Vec<(Scenario, Scheme)> = (0..(4 * threads).max(4))
+    // Enough 1 s runs to fill one world of the default batch size per thread, every controller
+    // alike: batched and unbatched runs do the same work.
+    let short = scenario(1.0);
+    let batch_size = crate::experiment::batch::DEFAULT_BATCH;
+    let cases: Vec<(Scenario, Scheme)> = (0..batch_size * threads)
         .map(|i| (short.clone(), Scheme::ALL[i % Scheme::ALL.len()]))
         .collect();
     let torques = recorded_torques(&sc);
@@ -192,6 +209,8 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
     let mut logged = Vec::new();
     let mut sweep1 = Vec::new();
     let mut sweep_all = Vec::new();
+    let mut batched1 = Vec::new();
+    let mut batched_all = Vec::new();
     for _ in 0..reps {
         rk4.push(plant_rate(budget, &sc, &torques, false));
         rapier.push(plant_rate(budget, &sc, &torques, true));
@@ -204,8 +223,10 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
         logged.push(loop_rate(budget, &sc, Scheme::U, &mut || {
             vec![logged_sink()]
         }));
-        sweep1.push(sweep_rate(1, &batch));
-        sweep_all.push(sweep_rate(threads, &batch));
+        sweep1.push(sweep_rate(1, 1, &cases));
+        sweep_all.push(sweep_rate(threads, 1, &cases));
+        batched1.push(sweep_rate(1, batch_size, &cases));
+        batched_all.push(sweep_rate(threads, batch_size, &cases));
     }
     let rapier_med = median(rapier);
     let loop_steps: BTreeMap<String, f64> = loops
@@ -215,6 +236,7 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
     let worst_loop = loop_steps.values().cloned().fold(f64::INFINITY, f64::min);
     let logged_med = median(logged);
     let (s1, sa) = (median(sweep1), median(sweep_all));
+    let (b1, ba) = (median(batched1), median(batched_all));
     BenchReport {
         rk4_plant_steps_per_s: median(rk4),
         rapier_plant_steps_per_s: rapier_med,
@@ -224,8 +246,13 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
         loop_logged_steps_per_s: logged_med,
         sweep_cases_per_s_1_thread: s1,
         sweep_cases_per_s_all_threads: sa,
+        sweep_cases_per_s_batched_1_thread: b1,
+        sweep_cases_per_s_batched_all_threads: ba,
+        batch_size,
         threads,
-        sweep_scaling: sa / s1,
+        batched_over_unbatched: b1 / s1,
+        sweep_scaling: ba / b1,
+        sweep_scaling_unbatched: sa / s1,
         peak_rss_mb_short: None,
         peak_rss_mb_long: None,
     }
@@ -264,13 +291,26 @@ impl std::fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "| sweep, 1 thread (cases/s) | {:.1} | |",
+            "| sweep, a world per case, 1 thread (cases/s) | {:.1} | |",
             self.sweep_cases_per_s_1_thread
         )?;
         writeln!(
             f,
-            "| sweep, {} threads (cases/s) | {:.1} | {:.2}× |",
-            self.threads, self.sweep_cases_per_s_all_threads, self.sweep_scaling
+            "| sweep, a world per case, {} threads (cases/s) | {:.1} | {:.2}× |",
+            self.threads, self.sweep_cases_per_s_all_threads, self.sweep_scaling_unbatched
+        )?;
+        writeln!(
+            f,
+            "| sweep, {} cases per world, 1 thread (cases/s) | {:.1} | {:.2}× unbatched |",
+            self.batch_size, self.sweep_cases_per_s_batched_1_thread, self.batched_over_unbatched
+        )?;
+        writeln!(
+            f,
+            "| sweep, {} cases per world, {} threads (cases/s) | {:.1} | {:.2}× |",
+            self.batch_size,
+            self.threads,
+            self.sweep_cases_per_s_batched_all_threads,
+            self.sweep_scaling
         )?;
         if let (Some(a), Some(b)) = (self.peak_rss_mb_short, self.peak_rss_mb_long) {
             writeln!(
@@ -281,8 +321,11 @@ impl std::fmt::Display for BenchReport {
         }
         writeln!(
             f,
-            "targets: loop ≥ 0.9× rapier (worst {:.3}), logged ≥ 0.75× loop ({:.3}), sweep ≥ 1.8× on 2 threads ({:.2})",
-            self.loop_over_rapier, self.logged_over_loop, self.sweep_scaling
+            "targets: loop ≥ 0.9× rapier (worst {:.3}), logged ≥ 0.75× loop ({:.3}), batched ≥ 1.5× unbatched per core ({:.2}), batched sweep ≥ 1.8× on 2 threads ({:.2})",
+            self.loop_over_rapier,
+            self.logged_over_loop,
+            self.batched_over_unbatched,
+            self.sweep_scaling
         )
     }
 }

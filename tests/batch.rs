@@ -38,7 +38,7 @@ fn spec(i: usize) -> ArmSpec<2> {
         VecN::<2>::new(-0.4 + 0.15 * i as f64, 0.3 + 0.1 * i as f64),
     );
     s.qd0 = VecN::<2>::new(0.2 * (i % 3) as f64, -0.1);
-    if i % 2 == 0 {
+    if i.is_multiple_of(2) {
         s.limits = [Some([-1.0, 0.2]), Some([0.1, 1.0])];
     }
     if i % 3 != 1 {
@@ -274,9 +274,9 @@ fn a_stop_request_interrupts_the_batched_cases_in_flight_and_starts_no_more() {
         paper(&["timing.duration_s=0.5"]),
         paper(&["timing.duration_s=2.0"]),
     );
-    let cases: Vec<Case> = (0..40)
+    let cases: Vec<Case> = (0..40usize)
         .map(|i| Case {
-            scenario: if i % 2 == 0 { &short } else { &long },
+            scenario: if i.is_multiple_of(2) { &short } else { &long },
             scheme: Scheme::ALL[i % 6],
         })
         .collect();
@@ -297,7 +297,7 @@ fn a_stop_request_interrupts_the_batched_cases_in_flight_and_starts_no_more() {
     for (i, r) in out[..8].iter().enumerate() {
         let (outcome, rec) = r.as_ref().unwrap().as_ref().unwrap();
         assert!(rec.summary.is_some(), "case {i}'s sink was finalised");
-        if i % 2 == 0 {
+        if i.is_multiple_of(2) {
             assert!(!outcome.interrupted, "case {i} completed before the stop");
             assert_eq!(outcome.summary.steps, 500);
         } else {

@@ -89,10 +89,19 @@ fn a_diverging_case_is_reported_while_its_neighbours_complete() {
 
 #[test]
 fn every_shipped_sweep_loads() {
-    for f in ["sweeps/eta.toml", "sweeps/mass_error.toml"] {
+    for f in [
+        "sweeps/eta.toml",
+        "sweeps/mass_error.toml",
+        "sweeps/paper_1000.toml",
+    ] {
         let s = Sweep::load(Path::new(f)).unwrap_or_else(|e| panic!("{e}"));
         assert!(!s.cases.is_empty());
     }
+    // The timing sweep of the README: 200 seeded model draws × 5 controllers.
+    let p = Sweep::load(Path::new("sweeps/paper_1000.toml")).unwrap();
+    assert_eq!(p.cases.len(), 1000);
+    let seeds: std::collections::BTreeSet<u64> = p.cases.iter().map(|(_, sc)| sc.seed).collect();
+    assert_eq!(seeds.len(), 200, "every draw is a different model");
     // The η sweep: 13 values × 4 schemes, and each case sets its own scheme's η.
     let eta = Sweep::load(Path::new("sweeps/eta.toml")).unwrap();
     assert_eq!(eta.cases.len(), 52);
