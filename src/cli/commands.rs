@@ -147,10 +147,10 @@ pub fn validate(files: &[PathBuf]) -> Result<()> {
 }
 
 /// `armlab sweep`: with `--mcap`, each case's log is written in the same pass that runs it.
-/// `par` gives the threads and the batch size; the progress bar is added here.
 pub fn sweep(
     file: &Path,
-    par: Parallel<'_>,
+    threads: usize,
+    batch: usize,
     out_dir: Option<&Path>,
     mcap: bool,
     shard: Option<(usize, usize)>,
@@ -164,8 +164,10 @@ pub fn sweep(
     let bar = CaseBar::new(sw.shard(i, n).len());
     let tick = || bar.tick();
     let par = Parallel {
+        threads,
         progress: Some(&tick),
-        ..par
+        stop: None,
+        batch,
     };
     let out = match out_dir.filter(|_| mcap) {
         Some(dir) => sw.run_with(i, n, par, |case, sc| {

@@ -11,7 +11,6 @@ pub mod progress;
 pub use args::{Cli, Command, ScenarioArgs};
 
 use crate::error::Error;
-use crate::experiment::Parallel;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -81,11 +80,8 @@ pub fn execute(cli: Cli) -> Result<(), Error> {
             json,
         } => sweep(
             &file,
-            Parallel {
-                threads,
-                batch: batch as usize,
-                ..Parallel::default()
-            },
+            threads,
+            batch as usize,
             out_dir.as_deref(),
             mcap,
             shard,
