@@ -2,8 +2,10 @@
 //!
 //! Cases are grouped by the physics settings a world holds for all its arms ([`WorldKey`]: dt,
 //! substeps, PGS iterations, gravity). Each worker thread keeps one [`RapierBatch`] of up to B
-//! arms and refills it from its group's queue as cases end, so the world stays full and only B
-//! cases per thread are ever in flight (memory stays flat in the number of cases). The world steps
+//! arms and refills it from its group's queue as cases end (each group's cases are dealt
+//! round-robin to the workers, and a worker left with no case takes from the others'), so the
+//! world stays full and only B cases per thread are ever in flight (memory stays flat in the
+//! number of cases). The world steps
 //! once per physics step for all its arms; each arm's [`Runner`] opens its own control periods,
 //! so cases with different control periods, durations or events share a world. A case that ends,
 //! diverges or is stopped leaves the world at once and costs nothing more.
@@ -30,15 +32,40 @@ use std::time::Instant;
 /// worlds from a sweep of 64 cases.
 pub const DEFAULT_BATCH: usize = 32;
 
-/// The cases of one world key, with the queue the workers take them from.
-struct Group {
-    key: WorldKey,
+/// A list of cases that workers take from the front of, one at a time.
+struct Queue {
     /// Indices into the cases, in case order.
     cases: Vec<usize>,
     /// The next position in `cases` to start.
     next: AtomicUsize,
+}
+
+impl Queue {
+    fn take(&self) -> Option<usize> {
+        let k = self.next.fetch_add(1, Ordering::Relaxed);
+        self.cases.get(k).copied()
+    }
+}
+
+/// The cases of one world key, dealt round-robin into one queue per worker.
+struct Group {
+    key: WorldKey,
+    /// Worker j's queue is `queues[j]`; a worker whose queue and world are empty takes from the
+    /// others'.
+    queues: Vec<Queue>,
     /// Arms per world for this group: B, or fewer so that every worker gets some.
     slots: usize,
+}
+
+impl Group {
+    /// The next case for worker `j`: from its own queue, else, if `idle` (its world is empty),
+    /// from another's, whose own world is full (so that a worker whose cases ended early, by
+    /// diverging say, does not wait while others' cases do).
+    fn take(&self, j: usize, idle: bool) -> Option<usize> {
+        let n = self.queues.len();
+        let others = if idle { n } else { 1 };
+        (0..others).find_map(|d| self.queues[(j + d) % n].take())
+    }
 }
 
 /// One case in flight: its arm in the world and everything its runner is lent.
@@ -82,7 +109,7 @@ where
     S: CaseSinks,
     F: Fn(usize) -> anyhow::Result<S> + Sync,
 {
-    let workers = rayon::current_num_threads().max(1);
+    let lanes = rayon::current_num_threads().min(cases.len()).max(1);
     let mut by_key: BTreeMap<WorldKey, Vec<usize>> = BTreeMap::new();
     for (i, c) in cases.iter().enumerate() {
         by_key.entry(c.scenario.world_key()).or_default().push(i);
@@ -91,18 +118,22 @@ where
         .into_iter()
         .map(|(key, cases)| Group {
             key,
-            slots: batch.min(cases.len().div_ceil(workers)).max(1),
-            cases,
-            next: AtomicUsize::new(0),
+            slots: batch.min(cases.len().div_ceil(lanes)).max(1),
+            // Dealt round-robin, so that equal cases give every worker equal work.
+            queues: (0..lanes)
+                .map(|j| Queue {
+                    cases: cases.iter().skip(j).step_by(lanes).copied().collect(),
+                    next: AtomicUsize::new(0),
+                })
+                .collect(),
         })
         .collect();
-    let lanes = workers.min(cases.len()).max(1);
     let done: Vec<Vec<(usize, CaseResult<S>)>> = (0..lanes)
         .into_par_iter()
-        .map(|_| {
+        .map(|j| {
             let mut out = Vec::new();
             for g in &groups {
-                lane(cases, g, par, make, &mut out);
+                lane(cases, g, j, par, make, &mut out);
             }
             out
         })
@@ -139,8 +170,8 @@ where
     })
 }
 
-/// One worker's share of a group: a world of up to `g.slots` arms, refilled from the group's
-/// queue, stepped until the queue is empty and the world has drained.
+/// Worker `j`'s share of a group: a world of up to `g.slots` arms, refilled from the group's
+/// queues, stepped until they are empty and the world has drained.
 ///
 /// Each pass is one physics step of the world: the control instants that are due (a case that
 /// ends there leaves the world), every arm's pre-step bookkeeping, the world's step, and the end
@@ -149,6 +180,7 @@ where
 fn lane<S, F>(
     cases: &[Case<'_>],
     g: &Group,
+    j: usize,
     par: Parallel<'_>,
     make: &F,
     out: &mut Vec<(usize, CaseResult<S>)>,
@@ -166,9 +198,9 @@ fn lane<S, F>(
     let mut world = RapierBatch::<LINKS>::new(g.key);
     let mut flights: Vec<Flight<S>> = Vec::with_capacity(g.slots);
     loop {
+        let idle = flights.is_empty();
         while flights.len() < g.slots && !stopped() {
-            let k = g.next.fetch_add(1, Ordering::Relaxed);
-            let Some(&i) = g.cases.get(k) else { break };
+            let Some(i) = g.take(j, idle) else { break };
             match start(cases, i, &mut world, make) {
                 Ok(f) => flights.push(f),
                 Err(e) => done(i, Err(e)),
