@@ -195,11 +195,12 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
     // 9 budgeted items per repetition (2 plants, 6 loops, 1 logged loop), plus 4 sweeps of a
     // fixed size (about 3 budgets at the default).
     let budget = (seconds / (reps as f64 * 12.0)).max(0.02);
-    // Enough 1 s runs to fill one world of the default batch size per thread, every controller
-    // alike: batched and unbatched runs do the same work.
+    // Enough 1 s runs to fill two worlds of the default batch size per thread, every controller
+    // alike: batched and unbatched runs do the same work, long enough (about 0.1 s at the
+    // fastest) for the figure to be steady.
     let short = scenario(1.0);
     let batch_size = crate::experiment::batch::DEFAULT_BATCH;
-    let cases: Vec<(Scenario, Scheme)> = (0..batch_size * threads)
+    let cases: Vec<(Scenario, Scheme)> = (0..2 * batch_size * threads)
         .map(|i| (short.clone(), Scheme::ALL[i % Scheme::ALL.len()]))
         .collect();
     let torques = recorded_torques(&sc);
