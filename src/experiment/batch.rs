@@ -5,9 +5,9 @@
 //! arms and refills it from its group's queue as cases end (each group's cases are dealt
 //! round-robin to the workers, and a worker left with no case takes from the others'), so the
 //! world stays full and only B cases per thread are ever in flight (memory stays flat in the
-//! number of cases). The world steps
-//! once per physics step for all its arms; each arm's [`Runner`] opens its own control periods,
-//! so cases with different control periods, durations or events share a world. A case that ends,
+//! number of cases). The world steps once per physics step for all its arms; each arm's
+//! [`Runner`] opens its own control periods, so cases with different control periods, durations
+//! or events share a world. A case that ends,
 //! diverges or is stopped leaves the world at once and costs nothing more.
 //!
 //! Every arm's physics is bit-identical to the same case in a world of its own (see
@@ -59,8 +59,8 @@ struct Group {
 
 impl Group {
     /// The next case for worker `j`: from its own queue, else, if `idle` (its world is empty),
-    /// from another's, whose own world is full (so that a worker whose cases ended early, by
-    /// diverging say, does not wait while others' cases do).
+    /// from another's, whose cases would otherwise wait for a free slot in that worker's world
+    /// (so that a worker whose cases ended early, by diverging say, does not sit idle).
     fn take(&self, j: usize, idle: bool) -> Option<usize> {
         let n = self.queues.len();
         let others = if idle { n } else { 1 };
@@ -170,7 +170,7 @@ where
     })
 }
 
-/// Worker `j`'s share of a group: a world of up to `g.slots` arms, refilled from the group's
+/// Worker `worker`'s share of a group: a world of up to `g.slots` arms, refilled from the group's
 /// queues, stepped until they are empty and the world has drained.
 ///
 /// Each pass is one physics step of the world: the control instants that are due (a case that
@@ -180,7 +180,7 @@ where
 fn lane<S, F>(
     cases: &[Case<'_>],
     g: &Group,
-    j: usize,
+    worker: usize,
     par: Parallel<'_>,
     make: &F,
     out: &mut Vec<(usize, CaseResult<S>)>,
@@ -200,7 +200,7 @@ fn lane<S, F>(
     loop {
         let idle = flights.is_empty();
         while flights.len() < g.slots && !stopped() {
-            let Some(i) = g.take(j, idle) else { break };
+            let Some(i) = g.take(worker, idle) else { break };
             match start(cases, i, &mut world, make) {
                 Ok(f) => flights.push(f),
                 Err(e) => done(i, Err(e)),
