@@ -5,7 +5,7 @@ mod common;
 use armlab::control::Scheme;
 use armlab::experiment::run_scenario;
 use armlab::log::{self, McapSink, topics};
-use armlab::scenario::{EventFile, LINKS, Scenario};
+use armlab::scenario::{LINKS, Scenario};
 use armlab::sim::{Record, Recorder, RunEvent, Sink, Summary};
 use common::short_paper;
 use serde_json::Value;
@@ -98,18 +98,18 @@ fn the_log_holds_every_record_exactly() {
 
     let info = log::inspect(&p1).unwrap();
     assert!(info.problems.is_empty(), "{:?}", info.problems);
-    for (topic, schema, count) in [
-        (topics::JOINT_STATE, "armlab.JointState", n),
-        (topics::CARTESIAN, "armlab.Cartesian", n),
-        (topics::CONTROLLER, "armlab.Controller", n),
-        (topics::EVENTS, "armlab.Event", got.events.len()),
-        (topics::TF, "foxglove.FrameTransforms", n),
-        (topics::SCENE, "foxglove.SceneUpdate", 1),
+    for (topic, schema, encoding, count) in [
+        (topics::JOINT_STATE, "armlab.JointState", "json", n),
+        (topics::CARTESIAN, "armlab.Cartesian", "json", n),
+        (topics::CONTROLLER, "armlab.Controller", "json", n),
+        (topics::EVENTS, "armlab.Event", "json", got.events.len()),
+        (topics::TF, "foxglove.FrameTransforms", "protobuf", n),
+        (topics::SCENE, "foxglove.SceneUpdate", "protobuf", 1),
     ] {
         let c = info.channel(topic).unwrap_or_else(|| panic!("no {topic}"));
         assert_eq!(
             (c.schema.as_str(), c.message_encoding.as_str(), c.messages),
-            (schema, "json", count as u64),
+            (schema, encoding, count as u64),
             "{topic}"
         );
     }
@@ -151,7 +151,15 @@ fn the_log_holds_every_record_exactly() {
         assert_eq!(f64s(&ctl[k]["v"]), r.cmd.v.as_slice());
         assert_eq!(f64s(&ctl[k]["u"]), r.cmd.u.as_slice());
         assert_eq!(f64s(&ctl[k]["f"]), r.cmd.f.as_slice());
+        assert_eq!(num(&ctl[k]["param_norm"]), r.cmd.param_l1);
         assert_eq!(ctl[k]["scheme"], "tau");
+        for m in [&js[k], &cart[k], &ctl[k]] {
+            assert_eq!(
+                m["nonfinite"],
+                serde_json::json!([]),
+                "every number is finite"
+            );
+        }
         let chain = tf[k]["transforms"].as_array().unwrap();
         let frames: Vec<(&str, &str)> = chain
             .iter()
@@ -228,13 +236,7 @@ fn the_same_run_gives_the_same_bytes() {
     sc.timing.duration_s = 4.0;
     sc.timing.control_period_s = 0.001;
     // An event, so that /events is part of the comparison.
-    sc.events.push(EventFile::AttachPayload {
-        t_s: 0.5,
-        mass_kg: 0.3,
-        link: None,
-        at_m: None,
-        name: "payload".into(),
-    });
+    sc.events.push(common::payload_at(0.5));
     let files: Vec<Vec<u8>> = ["same-a", "same-b"]
         .iter()
         .map(|name| {
@@ -285,10 +287,22 @@ fn a_diverged_run_still_gives_a_valid_log() {
         last["detail"].as_str().unwrap(),
         out.divergence.as_ref().unwrap().to_string()
     );
-    // The record of the diverged instant is there too, whatever it holds (null for non-finite).
+    // The record of the diverged instant is there too: its finite fields as they are, the
+    // others left out and named in `nonfinite`.
     let js = log::read_topic(&p, topics::JOINT_STATE).unwrap();
     assert_eq!(js.len(), got.records.len());
-    assert_eq!(num(&js.last().unwrap()["t"]), num(&last["t"]));
+    let (m, r) = (js.last().unwrap(), got.records.last().unwrap());
+    assert_eq!(num(&m["t"]), num(&last["t"]));
+    let mut left_out = Vec::new();
+    for (key, v) in [("q", r.q), ("qd", r.qd), ("tau", r.tau_applied)] {
+        if v.iter().all(|x| x.is_finite()) {
+            assert_eq!(f64s(&m[key]), v.as_slice(), "{key}");
+        } else {
+            assert!(m.get(key).is_none(), "{key} = {v:?} is not left out: {m}");
+            left_out.push(key);
+        }
+    }
+    assert_eq!(m["nonfinite"], serde_json::json!(left_out));
 }
 
 #[test]
@@ -338,22 +352,15 @@ fn a_log_dropped_without_finish_is_still_valid() {
 }
 
 #[test]
-fn a_write_error_reaches_the_runner() {
-    // Linux's /dev/full takes no data: every write fails with ENOSPC.
-    let full = Path::new("/dev/full");
-    assert!(full.exists(), "this test needs Linux's /dev/full");
+fn a_log_never_replaces_a_device_or_a_folder() {
     let sc = short_paper();
-    // The error shows when the sink is created, or else during the run or at its end.
-    let err = match McapSink::create(full, &sc, Scheme::Tau, 1) {
-        Err(e) => e,
-        Ok(mut sink) => run_scenario(&sc, Scheme::Tau, &mut [&mut sink], None)
-            .expect_err("/dev/full takes no data"),
-    };
-    let text = format!("{err:#}");
-    assert!(
-        text.contains("/dev/full") && text.contains("No space left"),
-        "{text}"
-    );
+    for p in ["/dev/null", env!("CARGO_TARGET_TMPDIR")] {
+        let err = McapSink::create(Path::new(p), &sc, Scheme::Tau, 1)
+            .err()
+            .expect("refused");
+        assert!(format!("{err:#}").contains("not a regular file"), "{err:#}");
+    }
+    assert!(Path::new("/dev/null").exists());
 }
 
 #[test]
@@ -386,4 +393,33 @@ fn bad_arguments_are_refused() {
     let junk = tmp("junk");
     std::fs::write(&junk, b"not an mcap file").unwrap();
     assert!(log::inspect(&junk).is_err());
+}
+
+#[test]
+fn controller_topic_logs_the_baselines_parameter_norms_as_they_adapt() {
+    // /controller's param_norm is Σ|â| for Slotine–Li and
+    // Σ|w| of both layers for Lewis: the numbers the runner watches for divergence.
+    let sc = short_paper();
+    for scheme in [Scheme::Adaptive, Scheme::Lewis] {
+        let p = tmp(&format!("param-norm-{scheme}"));
+        let mut got = Recorder::<LINKS>::default();
+        let mut sink = McapSink::create(&p, &sc, scheme, 1).unwrap();
+        run_scenario(&sc, scheme, &mut [&mut got, &mut sink], None).unwrap();
+        let ctl = log::read_topic(&p, topics::CONTROLLER).unwrap();
+        assert_eq!(ctl.len(), got.records.len());
+        for (m, r) in ctl.iter().zip(&got.records) {
+            assert_eq!(num(&m["param_norm"]), r.cmd.param_l1);
+            assert_eq!(m["scheme"], scheme.name());
+        }
+        let (first, last) = (
+            num(&ctl[0]["param_norm"]),
+            num(&ctl[ctl.len() - 1]["param_norm"]),
+        );
+        println!("{scheme}: param_norm {first:.4} → {last:.4}");
+        assert!(
+            (last - first).abs() > 1e-3 * first,
+            "{scheme} did not adapt: {first} → {last}"
+        );
+        std::fs::remove_file(&p).ok();
+    }
 }

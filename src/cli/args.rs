@@ -4,6 +4,7 @@ use crate::control::Scheme;
 use crate::error::Result;
 use crate::scenario::{PAPER_NAME, PAPER_TOML, Scenario};
 use clap::{Parser, Subcommand};
+use std::net::SocketAddr;
 use std::path::PathBuf;
 
 /// armlab: neural-network compensation in Cartesian-space control, on a rapier2d arm.
@@ -25,13 +26,64 @@ pub struct ScenarioArgs {
     pub set: Vec<String>,
 }
 
+/// Options of `armlab run` that serve the run live to a viewer.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct LiveArgs {
+    /// Serve the run live over the Foxglove WebSocket protocol on ADDR (default
+    /// 127.0.0.1:8765; port 0 picks a free one), with the topics and schemas of the log. After
+    /// the run the server stays up until Ctrl-C. Put the scenario file before --live.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = crate::log::live::DEFAULT_ADDR)]
+    pub live: Option<SocketAddr>,
+    /// With --live: simulated seconds per wall-clock second (1 is real time, 0 as fast as
+    /// possible).
+    #[arg(long, value_name = "X", default_value_t = 1.0, value_parser = parse_speed,
+          requires = "live")]
+    pub live_speed: f64,
+    /// With --live: start the run only once a viewer has subscribed.
+    #[arg(long, requires = "live")]
+    pub live_wait: bool,
+}
+
+fn parse_speed(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!(
+            "expected a number ≥ 0 (1 = real time, 0 = as fast as possible), got {s:?}"
+        )),
+    }
+}
+
 impl ScenarioArgs {
+    /// The name the scenario goes by in messages.
+    pub fn file_name(&self) -> String {
+        match &self.scenario {
+            Some(p) => p.display().to_string(),
+            None => PAPER_NAME.to_string(),
+        }
+    }
+
     /// Load, override and validate the scenario.
     pub fn load(&self) -> Result<Scenario> {
         match &self.scenario {
             Some(p) => Scenario::load(p, &self.set),
             None => Scenario::parse(PAPER_TOML, PAPER_NAME, &self.set),
         }
+    }
+}
+
+/// How many runs share one rapier world, for the commands that make many.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct BatchArgs {
+    /// Runs sharing one rapier world per thread (1: a world per run); results are identical for any value.
+    #[arg(long = "batch", value_name = "B", default_value_t = crate::experiment::batch::DEFAULT_BATCH as u64, value_parser = clap::value_parser!(u64).range(1..))]
+    pub batch: u64,
+}
+
+impl BatchArgs {
+    /// The batch size, B.
+    pub fn size(&self) -> usize {
+        self.batch as usize
     }
 }
 
@@ -43,7 +95,7 @@ pub enum Command {
         /// The scenario.
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Controller: ct, tau, force, u, xd or oracle (default: the scenario's).
+        /// Controller: ct, tau, force, u, xd, oracle, adaptive or lewis (default: the scenario's).
         #[arg(long, value_parser = parse_scheme)]
         scheme: Option<Scheme>,
         /// Write the MCAP log here.
@@ -52,9 +104,16 @@ pub enum Command {
         /// Log every Nth control instant.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
         log_every: u64,
+        /// Flush the log to the operating system at least every S simulated seconds (a killed
+        /// run loses at most that much).
+        #[arg(long, default_value_t = 1.0, value_parser = parse_positive)]
+        flush_every: f64,
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
+        /// Serving the run live.
+        #[command(flatten)]
+        live: LiveArgs,
     },
     /// Run every controller on the same scenario and print the table.
     Compare {
@@ -67,9 +126,12 @@ pub enum Command {
         /// Log every Nth control instant.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
         log_every: u64,
-        /// Cases sharing one rapier world per thread (1: a world per case); results are identical for any value.
-        #[arg(long, default_value_t = crate::experiment::batch::DEFAULT_BATCH as u64, value_parser = clap::value_parser!(u64).range(1..))]
-        batch: u64,
+        /// Flush each log at least every S simulated seconds.
+        #[arg(long, default_value_t = 1.0, value_parser = parse_positive)]
+        flush_every: f64,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
         /// Print a JSON array with one summary per controller.
         #[arg(long)]
         json: bool,
@@ -79,6 +141,16 @@ pub enum Command {
         /// The MCAP file.
         file: PathBuf,
         /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Rewrite every readable message of an unfinished log (a killed run) into a valid MCAP file.
+    Recover {
+        /// The unfinished log (often `NAME.mcap.partial`).
+        broken: PathBuf,
+        /// The valid log to write.
+        fixed: PathBuf,
+        /// Print what was kept as JSON.
         #[arg(long)]
         json: bool,
     },
@@ -92,12 +164,12 @@ pub enum Command {
     Sweep {
         /// The sweep file.
         file: PathBuf,
-        /// Worker threads (default: all cores).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// Cases sharing one rapier world per thread (1: a world per case); results are identical for any value.
-        #[arg(long, default_value_t = crate::experiment::batch::DEFAULT_BATCH as u64, value_parser = clap::value_parser!(u64).range(1..))]
-        batch: u64,
+        /// Worker threads (default: all cores; at most 1024).
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=1024))]
+        threads: u16,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
         /// Write sweep.csv and sweep.json here.
         #[arg(long)]
         out_dir: Option<PathBuf>,
@@ -134,6 +206,10 @@ pub enum Command {
         /// Write no MCAP logs (for `docs/figures`, which keeps only the figures and the report).
         #[arg(long)]
         no_logs: bool,
+        /// Also scan the stability margins of this suite (e.g. scenarios/robustness) and add their
+        /// heatmap to the report; takes minutes.
+        #[arg(long)]
+        margins: Option<PathBuf>,
     },
     /// Plot one log: desired and actual path, and the error against time.
     Plot {
@@ -158,6 +234,62 @@ pub enum Command {
         /// Simulated seconds.
         seconds: f64,
     },
+    /// The working interval of η of every NN scheme on every scenario of a suite, and its margin.
+    Margins {
+        /// Folder of scenarios.
+        #[arg(long, default_value = "scenarios/robustness")]
+        dir: PathBuf,
+        /// Schemes to scan (default: the four NN schemes).
+        #[arg(long, value_delimiter = ',', value_parser = parse_scheme)]
+        schemes: Vec<Scheme>,
+        /// Apply this file's settings (all but `base` and `name`) to every scenario first.
+        #[arg(long)]
+        with: Option<PathBuf>,
+        /// Override a key in every scenario of the suite.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Write margins.json and the heatmap (SVG and PNG) here.
+        #[arg(long)]
+        out_dir: Option<PathBuf>,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Choose one η per NN scheme for a whole suite, with a margin to the stability edge.
+    Tune {
+        /// Folder of scenarios.
+        suite: PathBuf,
+        /// What to minimise over the suite: the worst or the median late-error ratio to ct.
+        #[arg(long, value_enum, default_value = "worst")]
+        objective: crate::experiment::tune::Objective,
+        /// The margin to the stability edge every chosen η must keep in every scenario.
+        #[arg(long, default_value_t = 2.0, value_parser = parse_positive)]
+        min_margin: f64,
+        /// Schemes to tune (default: the four NN schemes).
+        #[arg(long, value_delimiter = ',', value_parser = parse_scheme)]
+        schemes: Vec<Scheme>,
+        /// Apply this file's settings to every scenario first (e.g. a robust law).
+        #[arg(long)]
+        with: Option<PathBuf>,
+        /// Override a key in every scenario of the suite.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Write the choice as a scenario fragment that `base =` can use.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The `base` the fragment names, relative to where it is written.
+        #[arg(long, default_value = "paper.toml")]
+        base: String,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run the robustness suite for every controller and print the matrix.
     Robustness {
         /// Folder of robustness scenarios.
@@ -166,13 +298,24 @@ pub enum Command {
         /// Override a key in every scenario of the suite: --set controller.nn.eta.u=0.1
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// Cases sharing one rapier world per thread (1: a world per case); results are identical for any value.
-        #[arg(long, default_value_t = crate::experiment::batch::DEFAULT_BATCH as u64, value_parser = clap::value_parser!(u64).range(1..))]
-        batch: u64,
+        /// Apply this file's settings (all but `base` and `name`) to every scenario first, e.g.
+        /// tuned rates: --with scenarios/tuned_robust.toml
+        #[arg(long)]
+        with: Option<PathBuf>,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,
     },
+}
+
+fn parse_positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x > 0.0 && x.is_finite() => Ok(x),
+        _ => Err(format!("expected a positive number of seconds, got {s}")),
+    }
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {

@@ -16,6 +16,7 @@ pub mod validate;
 
 pub use schema::*;
 
+use crate::control::Scheme;
 use crate::error::Result;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -53,6 +54,13 @@ pub struct Scenario {
     /// Timed events.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<EventFile>,
+    /// Resource bounds (defaults apply when the table is absent).
+    #[serde(default, skip_serializing_if = "is_default_limits")]
+    pub limits: LimitsFile,
+}
+
+fn is_default_limits(l: &LimitsFile) -> bool {
+    *l == LimitsFile::default()
 }
 
 impl Scenario {
@@ -90,8 +98,86 @@ impl Scenario {
         validate::validate(self, file)
     }
 
+    /// The name as one safe path component, for output file names: every character but
+    /// letters, digits, `-`, `_` and `.` becomes `_`, and leading dots go, so that
+    /// `name = "../x"` or an absolute name cannot write outside the output folder.
+    pub fn file_stem(&self) -> String {
+        file_stem(&self.name)
+    }
+
+    /// Check that the joint-space baselines can follow the path (inverse kinematics on the start
+    /// pose's elbow branch, away from a singular J); `validate` does this when the scenario's own
+    /// controller is one of them, and `armlab run --scheme` when it picks one.
+    pub fn check_joint_reference(&self, file: &str) -> Result<()> {
+        validate::joint_reference(self, file)
+    }
+
+    /// The learning rate of a controller that learns: η for the four NN schemes, γ for
+    /// `adaptive`, f for `lewis` (whose g keeps its ratio to f); `None` for ct and the oracle.
+    pub fn learning_rate(&self, s: Scheme) -> Option<f64> {
+        match s {
+            _ if s.has_nn() => Some(self.controller.nn.eta.get(s)),
+            Scheme::Adaptive => Some(self.controller.adaptive.gamma),
+            Scheme::Lewis => Some(self.controller.lewis.f),
+            _ => None,
+        }
+    }
+
+    /// Set the learning rate of [`Scenario::learning_rate`] (nothing for ct and the oracle).
+    pub fn set_learning_rate(&mut self, s: Scheme, rate: f64) {
+        match s {
+            _ if s.has_nn() => self.controller.nn.eta.set(s, rate),
+            Scheme::Adaptive => self.controller.adaptive.gamma = rate,
+            Scheme::Lewis => {
+                let l = &mut self.controller.lewis;
+                l.g = if l.f > 0.0 { l.g * rate / l.f } else { rate };
+                l.f = rate;
+            }
+            _ => {}
+        }
+    }
+
     /// The scenario as TOML text (after overrides), for logs.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a scenario always serialises")
+    }
+}
+
+/// `name` as one safe path component (see [`Scenario::file_stem`]).
+pub fn file_stem(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let s = s.trim_start_matches('.');
+    if s.is_empty() {
+        "scenario".into()
+    } else {
+        s.into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_name_becomes_one_safe_path_component() {
+        for (name, stem) in [
+            ("paper", "paper"),
+            ("../escaped", "_escaped"),
+            ("/etc/passwd", "_etc_passwd"),
+            ("..", "scenario"),
+            ("a b/c", "a_b_c"),
+            ("rod_links.v2", "rod_links.v2"),
+        ] {
+            let s = super::file_stem(name);
+            assert_eq!(s, stem, "{name}");
+            assert!(!s.contains('/') && !s.starts_with('.') && !s.is_empty());
+        }
     }
 }

@@ -13,7 +13,9 @@ use crate::text as fmt;
 mod paper;
 mod robustness;
 #[doc(inline)]
-pub use robustness::robustness_headline;
+pub use robustness::{
+    GENERALISATION_FACTOR, Shortfall, every_scheme_beats_ct, robustness_headline,
+};
 
 /// Claim 1 holds when every NN scheme's late RMS error is at least this many times lower than
 /// ct's. Measured 700–1500× on the paper scenario; a scheme that merely runs, or learns only a
@@ -343,13 +345,15 @@ pub fn judge(ev: &Evidence) -> Judgement {
     j
 }
 
-/// The unit of each scheme's network output.
+/// The unit of each controller's Φ (the network output, or the baselines' learned torque).
 pub fn phi_unit(s: Scheme) -> &'static str {
     match s {
         Scheme::Tau => "N·m",
         Scheme::Force => "N",
         Scheme::U => "m/s²",
         Scheme::Xd => "m",
+        // The baselines' Φ is the torque they have learned.
+        Scheme::Adaptive | Scheme::Lewis => "N·m",
         Scheme::Ct | Scheme::Oracle => "",
     }
 }
