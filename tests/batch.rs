@@ -346,7 +346,7 @@ fn json_without_timing(path: &Path) -> serde_json::Value {
 fn a_sweep_with_every_effect_writes_the_same_tables_and_logs_batched_and_unbatched() {
     let file = "tests/data/sweep_batch_identity.toml";
     let sweep = Sweep::load(Path::new(file)).unwrap();
-    assert_eq!(sweep.cases.len(), 288);
+    assert_eq!(sweep.cases.len(), 384);
     let d = tmp_dir("batch-identity");
     let (one, many) = (d.join("batch1"), d.join("batched"));
     let o = armlab(&[
@@ -381,7 +381,7 @@ fn a_sweep_with_every_effect_writes_the_same_tables_and_logs_batched_and_unbatch
             logs += 1;
         }
     }
-    assert_eq!(logs, 288);
+    assert_eq!(logs, 384);
     // The sweep exercised what it claims: divergences among completed runs, and the tight joint
     // limit held joint 1 at 0.6 rad where the path asks 0.7 (the late error of ct is then far
     // above the loose limit's).
@@ -392,7 +392,7 @@ fn a_sweep_with_every_effect_writes_the_same_tables_and_logs_batched_and_unbatch
         .count();
     assert!(
         diverged > 20 && diverged < 200,
-        "{diverged} of 288 diverged"
+        "{diverged} of 384 diverged"
     );
     let late_ct = |limit: &str| -> f64 {
         let v: Vec<f64> = results
@@ -428,8 +428,8 @@ fn compare_prints_the_same_rows_batched_and_unbatched() {
         v
     };
     let alone = rows("1");
-    assert_eq!(alone.len(), 6);
-    assert_eq!(alone, rows("6"));
+    assert_eq!(alone.len(), 8);
+    assert_eq!(alone, rows("8"));
     assert_eq!(alone, rows("2"));
 }
 
@@ -440,7 +440,7 @@ fn a_batch_of_zero_is_refused_as_bad_input() {
     assert!(stderr(&o).contains("--batch"), "{}", stderr(&o));
 }
 
-/// The shipped robustness suite (16 effects × 6 controllers, two world keys) batched and not.
+/// The shipped robustness suite (16 effects × 8 controllers, two world keys) batched and not.
 #[test]
 #[ignore = "about 20 s: two runs of the whole robustness suite"]
 fn the_robustness_matrix_is_the_same_batched_and_unbatched() {
