@@ -71,8 +71,9 @@ fn under_delay_and_noise_a_robust_law_converges_for_every_scheme_and_beats_ct() 
         println!("{s}: converges and beats ct under delay and noise with {:?}", found[k]);
         assert!(!found[k].is_empty(), "{s}: no robust law works under delay and noise");
     }
-    // As measured: projection, e-modification and σ-modification each do it for every scheme.
-    for law in ["projection", "e_mod", "sigma"] {
+    // As measured: input scaling, σ- and e-modification and projection each do it for every
+    // scheme (the normalised step and the dead-zone only for some).
+    for law in ["input_scale", "sigma", "e_mod", "projection"] {
         assert!(found.iter().all(|f| f.contains(&law)), "{law}: {found:?}");
     }
 }

@@ -190,7 +190,7 @@ pub fn margins_heatmap(margins: &[crate::experiment::margins::Margin]) -> Heatma
                         Some(x) => format!("{}×", crate::text::short(x)),
                         None => "—".into(),
                     },
-                    _ => "no η".into(),
+                    _ => "none".into(),
                 })
                 .collect()
         })
@@ -210,6 +210,6 @@ pub fn margins_heatmap(margins: &[crate::experiment::margins::Margin]) -> Heatma
             (3.0, RGBColor(33, 102, 172)),
         ],
         scale_label: "colour: the margin η_high / η (log scale); below 1 the scenario's own η does not work".into(),
-        mark_label: "grey with a cross: no η of the grid 1e-5 … 100 both avoids divergence and ends below ct".into(),
+        mark_label: "grey with a cross: no rate of the grid (η 1e-5 … 100; lewis's f 1e-2 … 1e5) both avoids divergence and ends below ct".into(),
     }
 }
