@@ -1,6 +1,6 @@
 //! Stability margins and robust tuning: the scan's edges are where runs start to fail, the scan
-//! does not depend on the number of threads, and the shipped tuned rates are what `armlab tune`
-//! chooses.
+//! does not depend on the number of threads or the batch size, and the shipped tuned rates are
+//! what `armlab tune` chooses.
 
 mod common;
 
@@ -62,17 +62,22 @@ fn the_refined_edge_works_and_the_next_probe_above_it_fails_within_the_refinemen
 }
 
 #[test]
-fn the_scan_is_the_same_on_one_thread_and_on_two() {
+fn the_scan_is_the_same_on_one_thread_and_on_two_and_for_any_batch_size() {
     let (sc, opts) = small();
-    let one = |threads| {
+    let one = |threads, batch| {
         let par = Parallel {
             threads,
+            batch,
             ..Parallel::default()
         };
-        let m = margins(&sc, &[Scheme::Force], &opts, par).unwrap();
+        let m = margins(&sc, &[Scheme::Force, Scheme::Lewis], &opts, par).unwrap();
         serde_json::to_string(&m).unwrap()
     };
-    assert_eq!(one(1), one(2));
+    let alone = one(1, 1);
+    assert!(alone.contains("\"probes\""), "{alone}");
+    assert_eq!(alone, one(2, 1));
+    assert_eq!(alone, one(1, 0));
+    assert_eq!(alone, one(2, 3));
 }
 
 /// The whole robustness suite, through the binary: `armlab tune` chooses exactly the rates of
