@@ -228,10 +228,11 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
         logged.push(loop_rate(budget, &sc, Scheme::U, &mut || {
             vec![logged_sink()]
         }));
+        // Each ratio's two rates are measured one after the other.
         sweep1.push(sweep_rate(1, 1, &cases));
-        sweep_all.push(sweep_rate(threads, 1, &cases));
         batched1.push(sweep_rate(1, batch_size, &cases));
         batched_all.push(sweep_rate(threads, batch_size, &cases));
+        sweep_all.push(sweep_rate(threads, 1, &cases));
     }
     let rapier_med = median(rapier);
     let loop_steps: BTreeMap<String, f64> = loops
@@ -240,6 +241,15 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
         .collect();
     let worst_loop = loop_steps.values().cloned().fold(f64::INFINITY, f64::min);
     let logged_med = median(logged);
+    // The ratios are medians of the ratios within each repetition, whose two rates were measured
+    // moments apart: a neighbour's load that changes between repetitions cancels out of them.
+    let paired =
+        |num: &[f64], den: &[f64]| median(num.iter().zip(den).map(|(a, b)| a / b).collect());
+    let (batched_over_unbatched, sweep_scaling, sweep_scaling_unbatched) = (
+        paired(&batched1, &sweep1),
+        paired(&batched_all, &batched1),
+        paired(&sweep_all, &sweep1),
+    );
     let (s1, sa) = (median(sweep1), median(sweep_all));
     let (b1, ba) = (median(batched1), median(batched_all));
     BenchReport {
@@ -255,9 +265,9 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
         sweep_cases_per_s_batched_all_threads: ba,
         batch_size,
         threads,
-        batched_over_unbatched: b1 / s1,
-        sweep_scaling: ba / b1,
-        sweep_scaling_unbatched: sa / s1,
+        batched_over_unbatched,
+        sweep_scaling,
+        sweep_scaling_unbatched,
         margins_runs_per_s: margins_rate(),
         peak_rss_mb_short: None,
         peak_rss_mb_long: None,

@@ -461,3 +461,30 @@ fn the_robustness_matrix_is_the_same_batched_and_unbatched() {
     assert_eq!(alone.as_array().unwrap().len(), 16);
     assert_eq!(alone, rows("32"));
 }
+
+/// `armlab bench --json` carries the batched figures beside the unbatched ones (the values are
+/// the machine's; only their presence and sanity are asserted, never a speed).
+#[test]
+#[ignore = "about 20 s: the whole bench"]
+fn bench_reports_the_batched_rates_their_ratios_and_the_batch_size() {
+    let o = armlab(&["bench", "--seconds", "2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        v["batch_size"],
+        armlab::experiment::batch::DEFAULT_BATCH as u64
+    );
+    for k in [
+        "sweep_cases_per_s_1_thread",
+        "sweep_cases_per_s_all_threads",
+        "sweep_cases_per_s_batched_1_thread",
+        "sweep_cases_per_s_batched_all_threads",
+        "batched_over_unbatched",
+        "sweep_scaling",
+        "sweep_scaling_unbatched",
+        "margins_runs_per_s",
+    ] {
+        let x = v[k].as_f64().unwrap_or_else(|| panic!("{k} missing: {v}"));
+        assert!(x.is_finite() && x > 0.0, "{k} = {x}");
+    }
+}
