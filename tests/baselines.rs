@@ -11,7 +11,7 @@ mod common;
 
 use armlab::arm::{Arm, Params, elbow_of};
 use armlab::control::SlotineLi;
-use armlab::plant::{AnalyticArm, Plant};
+use armlab::plant::{AnalyticArm, Plant, PlantView};
 use armlab::scenario::{LINKS, Scenario};
 use armlab::sim::{Runner, Step};
 use common::paper;
@@ -284,7 +284,7 @@ fn slotine_li_estimate_converges_to_the_true_parameters_on_an_exciting_path() {
 /// A plant with a bounded disturbance torque added to whatever the controller applies.
 struct Disturbed(AnalyticArm<LINKS>, f64);
 
-impl Plant<LINKS> for Disturbed {
+impl PlantView<LINKS> for Disturbed {
     fn set_torque(&mut self, tau: &SVector<f64, LINKS>) {
         let t = self.0.time_s();
         let d = SVector::<f64, LINKS>::new(
@@ -292,10 +292,6 @@ impl Plant<LINKS> for Disturbed {
             0.5 * self.1 * (1.7 * t).cos(),
         );
         self.0.set_torque(&(tau + d));
-    }
-    fn step(&mut self, dt: f64) {
-        // The disturbance is held over the control period with the torque.
-        self.0.step(dt)
     }
     fn time_s(&self) -> f64 {
         self.0.time_s()
@@ -320,6 +316,13 @@ impl Plant<LINKS> for Disturbed {
     }
     fn set_external_force(&mut self, f: nalgebra::Vector2<f64>) {
         self.0.set_external_force(f)
+    }
+}
+
+impl Plant<LINKS> for Disturbed {
+    fn step(&mut self, dt: f64) {
+        // The disturbance is held over the control period with the torque.
+        self.0.step(dt)
     }
 }
 

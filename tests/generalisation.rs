@@ -34,12 +34,19 @@ fn at_the_tuned_rates_every_nn_scheme_converges_on_every_generalisation_scenario
         let ct = r.run(Scheme::Ct).unwrap().rms_error_late_m;
         for s in Scheme::NN {
             let x = r.run(s).unwrap();
-            assert!(!x.diverged && x.rms_error_late_m < ct, "{s} on {}", r.effect);
+            assert!(
+                !x.diverged && x.rms_error_late_m < ct,
+                "{s} on {}",
+                r.effect
+            );
         }
     }
     // ...and by 5× everywhere but one cell, as measured (README, "Robust tuning"): force with a
     // payload on link 1 ends 3.5× below ct.
-    let cells: Vec<(Scheme, &str)> = short.iter().map(|s| (s.scheme, s.scenario.as_str())).collect();
+    let cells: Vec<(Scheme, &str)> = short
+        .iter()
+        .map(|s| (s.scheme, s.scenario.as_str()))
+        .collect();
     assert_eq!(cells, [(Scheme::Force, "payload_link1")], "{}", claim.text);
     assert!((0.2..0.35).contains(&short[0].ratio), "{}", claim.text);
 }
@@ -47,7 +54,14 @@ fn at_the_tuned_rates_every_nn_scheme_converges_on_every_generalisation_scenario
 #[test]
 #[ignore]
 fn under_delay_and_noise_a_robust_law_converges_for_every_scheme_and_beats_ct() {
-    let laws = ["input_scale", "normalized", "sigma", "e_mod", "projection", "dead_zone"];
+    let laws = [
+        "input_scale",
+        "normalized",
+        "sigma",
+        "e_mod",
+        "projection",
+        "dead_zone",
+    ];
     let effects = ["control_delay", "sensor_noise"];
     let mut found = vec![Vec::new(); Scheme::NN.len()];
     for law in laws {
@@ -68,8 +82,14 @@ fn under_delay_and_noise_a_robust_law_converges_for_every_scheme_and_beats_ct() 
         }
     }
     for (k, s) in Scheme::NN.iter().enumerate() {
-        println!("{s}: converges and beats ct under delay and noise with {:?}", found[k]);
-        assert!(!found[k].is_empty(), "{s}: no robust law works under delay and noise");
+        println!(
+            "{s}: converges and beats ct under delay and noise with {:?}",
+            found[k]
+        );
+        assert!(
+            !found[k].is_empty(),
+            "{s}: no robust law works under delay and noise"
+        );
     }
     // As measured: input scaling, σ- and e-modification and projection each do it for every
     // scheme (the normalised step and the dead-zone only for some).
@@ -90,7 +110,10 @@ fn at_the_paper_rates_no_leakage_law_rescues_the_schemes_under_delay() {
         );
         let r = rows.iter().find(|r| r.effect == "control_delay").unwrap();
         for s in Scheme::NN {
-            assert!(r.run(s).unwrap().diverged, "{law}: {s} converged under delay");
+            assert!(
+                r.run(s).unwrap().diverged,
+                "{law}: {s} converged under delay"
+            );
         }
     }
 }

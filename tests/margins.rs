@@ -1,6 +1,6 @@
 //! Stability margins and robust tuning: the scan's edges are where runs start to fail, the scan
-//! does not depend on the number of threads, and the shipped tuned rates are what `armlab tune`
-//! chooses.
+//! does not depend on the number of threads or the batch size, and the shipped tuned rates are
+//! what `armlab tune` chooses.
 
 mod common;
 
@@ -35,30 +35,49 @@ fn the_refined_edge_works_and_the_next_probe_above_it_fails_within_the_refinemen
                 .filter(|p| p.eta > hi)
                 .min_by(|a, b| a.eta.total_cmp(&b.eta))
                 .unwrap();
-            assert!(!above.works, "{:?}: {} above the edge works", r.scheme, above.eta);
-            assert!(above.eta / hi <= 1.25 + 1e-9, "{:?}: bracket {hi}..{}", r.scheme, above.eta);
+            assert!(
+                !above.works,
+                "{:?}: {} above the edge works",
+                r.scheme, above.eta
+            );
+            assert!(
+                above.eta / hi <= 1.25 + 1e-9,
+                "{:?}: bracket {hi}..{}",
+                r.scheme,
+                above.eta
+            );
         }
         // The margin is the edge over the scenario's own rate, and the best is inside.
         let own = sc[0].learning_rate(r.scheme).unwrap();
         assert_eq!(r.margin, Some(hi / own));
         let best = r.eta_best.unwrap();
         assert!(best >= r.eta_low.unwrap() && best <= hi);
-        println!("{:?}: works {:?}..{hi}, margin {:.2}", r.scheme, r.eta_low, hi / own);
+        println!(
+            "{:?}: works {:?}..{hi}, margin {:.2}",
+            r.scheme,
+            r.eta_low,
+            hi / own
+        );
     }
 }
 
 #[test]
-fn the_scan_is_the_same_on_one_thread_and_on_two() {
+fn the_scan_is_the_same_on_one_thread_and_on_two_and_for_any_batch_size() {
     let (sc, opts) = small();
-    let one = |threads| {
+    let one = |threads, batch| {
         let par = Parallel {
             threads,
+            batch,
             ..Parallel::default()
         };
-        let m = margins(&sc, &[Scheme::Force], &opts, par).unwrap();
+        let m = margins(&sc, &[Scheme::Force, Scheme::Lewis], &opts, par).unwrap();
         serde_json::to_string(&m).unwrap()
     };
-    assert_eq!(one(1), one(2));
+    let alone = one(1, 1);
+    assert!(alone.contains("\"probes\""), "{alone}");
+    assert_eq!(alone, one(2, 1));
+    assert_eq!(alone, one(1, 0));
+    assert_eq!(alone, one(2, 3));
 }
 
 /// The whole robustness suite, through the binary: `armlab tune` chooses exactly the rates of
@@ -87,7 +106,10 @@ fn armlab_tune_reproduces_the_shipped_tuned_rates_and_margins_has_every_field() 
             .collect()
     };
     let shipped = std::fs::read_to_string("scenarios/tuned_robust.toml").unwrap();
-    assert_eq!(body(&std::fs::read_to_string(&out).unwrap()), body(&shipped));
+    assert_eq!(
+        body(&std::fs::read_to_string(&out).unwrap()),
+        body(&shipped)
+    );
     assert!(shipped.contains("armlab tune scenarios/robustness --objective worst --min-margin 2"));
 
     let o = common::armlab(&["margins", "--schemes", "tau,force,u,xd", "--json"]);

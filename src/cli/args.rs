@@ -72,6 +72,21 @@ impl ScenarioArgs {
     }
 }
 
+/// How many runs share one rapier world, for the commands that make many.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct BatchArgs {
+    /// Runs sharing one rapier world per thread (1: a world per run); results are identical for any value.
+    #[arg(long = "batch", value_name = "B", default_value_t = crate::experiment::batch::DEFAULT_BATCH as u64, value_parser = clap::value_parser!(u64).range(1..))]
+    pub batch: u64,
+}
+
+impl BatchArgs {
+    /// The batch size, B.
+    pub fn size(&self) -> usize {
+        self.batch as usize
+    }
+}
+
 /// The subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
@@ -114,6 +129,9 @@ pub enum Command {
         /// Flush each log at least every S simulated seconds.
         #[arg(long, default_value_t = 1.0, value_parser = parse_positive)]
         flush_every: f64,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
         /// Print a JSON array with one summary per controller.
         #[arg(long)]
         json: bool,
@@ -149,6 +167,9 @@ pub enum Command {
         /// Worker threads (default: all cores; at most 1024).
         #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=1024))]
         threads: u16,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
         /// Write sweep.csv and sweep.json here.
         #[arg(long)]
         out_dir: Option<PathBuf>,
@@ -230,6 +251,9 @@ pub enum Command {
         /// Write margins.json and the heatmap (SVG and PNG) here.
         #[arg(long)]
         out_dir: Option<PathBuf>,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -259,6 +283,9 @@ pub enum Command {
         /// The `base` the fragment names, relative to where it is written.
         #[arg(long, default_value = "paper.toml")]
         base: String,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -275,6 +302,9 @@ pub enum Command {
         /// tuned rates: --with scenarios/tuned_robust.toml
         #[arg(long)]
         with: Option<PathBuf>,
+        /// Runs sharing a rapier world.
+        #[command(flatten)]
+        batch: BatchArgs,
         /// Print JSON.
         #[arg(long)]
         json: bool,

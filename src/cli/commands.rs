@@ -207,12 +207,14 @@ pub fn compare(
     scenario: &ScenarioArgs,
     out_dir: Option<&Path>,
     opts: LogOptions,
+    batch: usize,
     json: bool,
 ) -> Result<()> {
     let sc = scenario.load()?;
     let stop = stop_flag();
     let par = Parallel {
         stop: Some(&stop),
+        batch,
         ..Parallel::default()
     };
     let cases = experiment::every_controller(&sc);
@@ -296,6 +298,7 @@ pub fn validate(files: &[PathBuf]) -> Result<()> {
 pub fn sweep(
     file: &Path,
     threads: usize,
+    batch: usize,
     out_dir: Option<&Path>,
     mcap: bool,
     shard: Option<(usize, usize)>,
@@ -313,6 +316,7 @@ pub fn sweep(
         threads,
         progress: Some(&tick),
         stop: Some(&stop),
+        batch,
     };
     let result = match out_dir.filter(|_| mcap) {
         Some(dir) => sw.run_with(i, n, par, |case, sc| {
@@ -370,7 +374,7 @@ pub fn reproduce(
     });
     let rows = interrupted_or(rows, "the logs written so far were finalised; no report")?;
     if let Some(suite) = margins_suite {
-        let (m, _) = scan_margins(suite, &nn_schemes(&[])?, &[])?;
+        let (m, _) = scan_margins(suite, &nn_schemes(&[])?, &[], 0)?;
         write_margins(&m, out_dir)?;
         let report = out_dir.join("report.md");
         let mut md = std::fs::read_to_string(&report)
@@ -459,11 +463,12 @@ pub fn bench_rss(seconds: f64) -> Result<()> {
 }
 
 /// `armlab robustness`.
-pub fn robustness(dir: &Path, set: &[String], json: bool) -> Result<()> {
+pub fn robustness(dir: &Path, set: &[String], batch: usize, json: bool) -> Result<()> {
     let scenarios = load_suite(dir, set)?;
     let stop = stop_flag();
     let par = Parallel {
         stop: Some(&stop),
+        batch,
         ..Parallel::default()
     };
     let rows = interrupted_or(run_suite(&scenarios, par), "nothing was written")?;
@@ -494,11 +499,12 @@ fn nn_schemes(given: &[Scheme]) -> Result<Vec<Scheme>> {
     Ok(given.to_vec())
 }
 
-/// The margins scan of a suite, with a progress bar.
+/// The margins scan of a suite, with a progress bar, `batch` runs per rapier world per thread.
 fn scan_margins(
     dir: &Path,
     schemes: &[Scheme],
     overrides: &[String],
+    batch: usize,
 ) -> Result<(Vec<crate::experiment::margins::Margin>, MarginOptions)> {
     let scenarios = load_suite(dir, overrides)?;
     let opts = MarginOptions::default();
@@ -510,6 +516,7 @@ fn scan_margins(
     let par = Parallel {
         progress: Some(&tick),
         stop: Some(&stop),
+        batch,
         ..Parallel::default()
     };
     let m = crate::experiment::margins::margins(&scenarios, schemes, &opts, par);
@@ -523,13 +530,14 @@ pub fn margins(
     schemes: &[Scheme],
     overrides: &[String],
     out_dir: Option<&Path>,
+    batch: usize,
     json: bool,
 ) -> Result<()> {
     let schemes = nn_schemes(schemes)?;
     if let Some(d) = out_dir {
         output_dir(d)?;
     }
-    let (m, _) = scan_margins(dir, &schemes, overrides)?;
+    let (m, _) = scan_margins(dir, &schemes, overrides, batch)?;
     if let Some(d) = out_dir {
         write_margins(&m, d)?;
     }
@@ -542,7 +550,10 @@ pub fn margins(
 
 /// `margins.json` and the margins heatmap (SVG and PNG) in `dir`.
 fn write_margins(m: &[crate::experiment::margins::Margin], dir: &Path) -> Result<()> {
-    output::files::write_atomic(&dir.join("margins.json"), output::json::pretty(m).as_bytes())?;
+    output::files::write_atomic(
+        &dir.join("margins.json"),
+        output::json::pretty(m).as_bytes(),
+    )?;
     let h = crate::plot::heatmap::margins_heatmap(m);
     for ext in ["svg", "png"] {
         crate::plot::heatmap::render(&h, &dir.join(format!("margins.{ext}")))?;
@@ -564,6 +575,8 @@ pub struct Tuning<'a> {
     pub out: Option<&'a Path>,
     /// The fragment's `base`.
     pub base: &'a str,
+    /// Runs sharing one rapier world per thread (0: the default).
+    pub batch: usize,
 }
 
 /// `armlab tune`.
@@ -572,7 +585,7 @@ pub fn tune(suite: &Path, t: Tuning<'_>, json: bool) -> Result<()> {
     if let Some(p) = t.out {
         output_file(p)?;
     }
-    let (m, opts) = scan_margins(suite, &schemes, t.overrides)?;
+    let (m, opts) = scan_margins(suite, &schemes, t.overrides, t.batch)?;
     let first = load_suite(suite, t.overrides)?.remove(0);
     let choices = crate::experiment::tune::tune(&m, &opts, t.objective, t.min_margin);
     if let Some(p) = t.out {

@@ -96,13 +96,14 @@ pub fn execute(cli: Cli) -> Result<(), Error> {
             out_dir,
             log_every,
             flush_every,
+            batch,
             json,
         } => {
             let opts = crate::log::LogOptions {
                 log_every: log_every as usize,
                 flush_every_s: flush_every,
             };
-            compare(&scenario, out_dir.as_deref(), opts, json)
+            compare(&scenario, out_dir.as_deref(), opts, batch.size(), json)
         }
         Command::Inspect { file, json } => inspect(&file, json),
         Command::Recover {
@@ -114,6 +115,7 @@ pub fn execute(cli: Cli) -> Result<(), Error> {
         Command::Sweep {
             file,
             threads,
+            batch,
             out_dir,
             mcap,
             shard,
@@ -121,6 +123,7 @@ pub fn execute(cli: Cli) -> Result<(), Error> {
         } => sweep(
             &file,
             threads as usize,
+            batch.size(),
             out_dir.as_deref(),
             mcap,
             shard,
@@ -144,20 +147,28 @@ pub fn execute(cli: Cli) -> Result<(), Error> {
             dir,
             set,
             with,
+            batch,
             json,
-        } => robustness(&dir, &suite_overrides(with.as_deref(), &set)?, json),
+        } => robustness(
+            &dir,
+            &suite_overrides(with.as_deref(), &set)?,
+            batch.size(),
+            json,
+        ),
         Command::Margins {
             dir,
             schemes,
             with,
             set,
             out_dir,
+            batch,
             json,
         } => margins(
             &dir,
             &schemes,
             &suite_overrides(with.as_deref(), &set)?,
             out_dir.as_deref(),
+            batch.size(),
             json,
         ),
         Command::Tune {
@@ -169,6 +180,7 @@ pub fn execute(cli: Cli) -> Result<(), Error> {
             set,
             out,
             base,
+            batch,
             json,
         } => tune(
             &suite,
@@ -179,6 +191,7 @@ pub fn execute(cli: Cli) -> Result<(), Error> {
                 overrides: &suite_overrides(with.as_deref(), &set)?,
                 out: out.as_deref(),
                 base: &base,
+                batch: batch.size(),
             },
             json,
         ),

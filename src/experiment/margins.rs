@@ -55,7 +55,9 @@ pub fn log_grid(lo: f64, hi: f64, per_decade: usize) -> Vec<f64> {
             let x = lo * 10f64.powf(i as f64 / per_decade as f64);
             // Rounded to 4 significant figures and read back from that text, so that every value
             // prints short and exactly as it is (5.623e-5, not 5.6234100000000004e-5).
-            format!("{x:.3e}").parse().expect("a formatted float parses")
+            format!("{x:.3e}")
+                .parse()
+                .expect("a formatted float parses")
         })
         .collect()
 }

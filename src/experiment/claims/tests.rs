@@ -182,7 +182,13 @@ fn every_scheme_beats_ct_names_each_shortfall_with_its_ratio() {
     let (bad, short) = every_scheme_beats_ct([("a", a.as_slice()), ("b", b.as_slice())], 5.0);
     assert!(!bad.agrees());
     assert_eq!(short.len(), 2, "{short:?}");
-    assert_eq!((short[0].scheme, short[0].scenario.as_str()), (Scheme::Force, "b"));
+    assert_eq!(
+        (short[0].scheme, short[0].scenario.as_str()),
+        (Scheme::Force, "b")
+    );
     assert!((short[0].ratio - 0.3).abs() < 1e-12);
-    assert_eq!((short[1].scheme, short[1].ratio), (Scheme::Xd, f64::INFINITY));
+    assert_eq!(
+        (short[1].scheme, short[1].ratio),
+        (Scheme::Xd, f64::INFINITY)
+    );
 }
