@@ -87,6 +87,30 @@ impl BatchArgs {
     }
 }
 
+/// Settings applied to every scenario of a suite: a file's first, then single keys.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SuiteOverrides {
+    /// Apply this file's settings (all but `base` and `name`) to every scenario first, e.g.
+    /// tuned rates or a robust law: --with scenarios/tuned_robust.toml
+    #[arg(long)]
+    pub with: Option<PathBuf>,
+    /// Override a key in every scenario of the suite: --set controller.nn.eta.u=0.1
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl SuiteOverrides {
+    /// `--with FILE` and `--set` as one override list, the file's first.
+    pub fn resolve(&self) -> Result<Vec<String>> {
+        let mut out = match &self.with {
+            Some(f) => crate::scenario::load::overrides_from(f)?,
+            None => Vec::new(),
+        };
+        out.extend(self.set.iter().cloned());
+        Ok(out)
+    }
+}
+
 /// The subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
@@ -239,15 +263,12 @@ pub enum Command {
         /// Folder of scenarios.
         #[arg(long, default_value = "scenarios/robustness")]
         dir: PathBuf,
-        /// Schemes to scan (default: the four NN schemes).
+        /// Controllers to scan (default: every one that learns: the four NN schemes, adaptive, lewis).
         #[arg(long, value_delimiter = ',', value_parser = parse_scheme)]
         schemes: Vec<Scheme>,
-        /// Apply this file's settings (all but `base` and `name`) to every scenario first.
-        #[arg(long)]
-        with: Option<PathBuf>,
-        /// Override a key in every scenario of the suite.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
+        /// Settings for every scenario of the suite.
+        #[command(flatten)]
+        suite_set: SuiteOverrides,
         /// Write margins.json and the heatmap (SVG and PNG) here.
         #[arg(long)]
         out_dir: Option<PathBuf>,
@@ -268,15 +289,12 @@ pub enum Command {
         /// The margin to the stability edge every chosen η must keep in every scenario.
         #[arg(long, default_value_t = 2.0, value_parser = parse_positive)]
         min_margin: f64,
-        /// Schemes to tune (default: the four NN schemes).
+        /// Controllers to tune (default: every one that learns).
         #[arg(long, value_delimiter = ',', value_parser = parse_scheme)]
         schemes: Vec<Scheme>,
-        /// Apply this file's settings to every scenario first (e.g. a robust law).
-        #[arg(long)]
-        with: Option<PathBuf>,
-        /// Override a key in every scenario of the suite.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
+        /// Settings for every scenario of the suite.
+        #[command(flatten)]
+        suite_set: SuiteOverrides,
         /// Write the choice as a scenario fragment that `base =` can use.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -295,13 +313,9 @@ pub enum Command {
         /// Folder of robustness scenarios.
         #[arg(long, default_value = "scenarios/robustness")]
         dir: PathBuf,
-        /// Override a key in every scenario of the suite: --set controller.nn.eta.u=0.1
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Apply this file's settings (all but `base` and `name`) to every scenario first, e.g.
-        /// tuned rates: --with scenarios/tuned_robust.toml
-        #[arg(long)]
-        with: Option<PathBuf>,
+        /// Settings for every scenario of the suite.
+        #[command(flatten)]
+        suite_set: SuiteOverrides,
         /// Runs sharing a rapier world.
         #[command(flatten)]
         batch: BatchArgs,

@@ -475,16 +475,6 @@ pub fn robustness(dir: &Path, set: &[String], batch: usize, json: bool) -> Resul
     print(&exporter(json).robustness(&rows))
 }
 
-/// `--with FILE` and `--set` of a suite command, as one override list (the file's first).
-pub fn suite_overrides(with: Option<&Path>, set: &[String]) -> Result<Vec<String>> {
-    let mut out = match with {
-        Some(f) => crate::scenario::load::overrides_from(f)?,
-        None => Vec::new(),
-    };
-    out.extend(set.iter().cloned());
-    Ok(out)
-}
-
 /// The controllers a margins or tune command works on: those given, else every one that learns
 /// (the four NN schemes and the two baselines).
 fn nn_schemes(given: &[Scheme]) -> Result<Vec<Scheme>> {
