@@ -43,6 +43,17 @@ pub struct Choice {
     pub excluded: Vec<String>,
 }
 
+impl Choice {
+    /// What the choice falls short of, in words; `None` when it keeps the required margin.
+    pub fn shortfall(&self) -> Option<&'static str> {
+        match (self.feasible, self.kept_base) {
+            (true, _) => None,
+            (false, true) => Some("NO rate works in every scenario: the base's rate is kept"),
+            (false, false) => Some("NO rate keeps the margin: the one with the widest is used"),
+        }
+    }
+}
+
 /// The ratio of a scheme's late error to ct's at grid point `eta` on one scenario (∞ diverged).
 fn ratio_at(m: &Margin, eta: f64) -> f64 {
     m.probes
@@ -198,13 +209,7 @@ pub fn fragment(
             c.objective,
             crate::text::short(c.min_margin),
             c.tightest,
-            if c.feasible {
-                ""
-            } else if c.kept_base {
-                " — NO rate works in every scenario: the base's rate is kept"
-            } else {
-                " — NO rate keeps the margin: the one with the widest is used"
-            }
+            c.shortfall().map(|t| format!(" — {t}")).unwrap_or_default()
         );
         if !c.excluded.is_empty() {
             let _ = writeln!(

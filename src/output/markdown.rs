@@ -242,13 +242,7 @@ pub fn tune_table(c: &[crate::experiment::tune::Choice]) -> String {
             x.objective,
             crate::text::short(x.min_margin),
             x.tightest,
-            if x.feasible {
-                "yes"
-            } else if x.kept_base {
-                "NO (kept the base's rate)"
-            } else {
-                "NO (the widest margin)"
-            }
+            x.shortfall().unwrap_or("yes")
         );
     }
     s
