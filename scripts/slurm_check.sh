@@ -462,14 +462,17 @@ fi
 
 SOUT=$TMP/out/slow
 mkdir -p "$SOUT"
-make_job_script "$TMP/jobs/slow.sh" "$SLOW_SWEEP" "$SOUT" --mcap
+# --batch 2: a shard's 4 cases run as two rapier worlds of two, one after the other, so there is a
+# moment when the first two logs are finished and the next two are being written.
+make_job_script "$TMP/jobs/slow.sh" "$SLOW_SWEEP" "$SOUT" --mcap --batch 2
 SJOB=$(submit slow "$TMP/jobs/slow.sh") || die "4-cancel: sbatch failed"
 [[ $SJOB =~ ^[0-9]+$ ]] || die "4-cancel: sbatch gave no job id ('$SJOB')"
 JOBS+=("$SJOB")
 log "submitted job $SJOB (array 0-$((SHARDS - 1))) of $SLOW_SWEEP with --mcap"
 
-# Poll: cancel A, the first RUNNING task still simulating (no shard dir yet: armlab writes
-# sweep.json, then the MCAP logs); then B, the first other RUNNING task with an .mcap in its dir.
+# Poll: cancel A, the first RUNNING task still in its first world (no finished .mcap: each log is
+# written as X.mcap.partial while its case runs and renamed when it ends; sweep.json comes last);
+# then B, the first other RUNNING task with finished logs and logs still being written.
 A=""
 B=""
 B_MCAP=""
@@ -481,9 +484,11 @@ for ((i = 0; i < JOB_WAIT_S * 5; i++)); do
       scancel "${SJOB}_$task" || die "4-cancel: scancel ${SJOB}_$task failed"
       A=$task
       log "cancelled task ${SJOB}_$A while it was simulating (no sweep.json, no .mcap yet)"
-    elif [[ -z $B && $task != "$A" ]] && compgen -G "$d/*.mcap" >/dev/null; then
-      B_MCAP=$(ls "$d"/*.mcap | sort | tail -n 1) # the one being written
-      B_SIZE=$(stat -c %s "$B_MCAP")
+    elif [[ -z $B && $task != "$A" ]] && compgen -G "$d/*.mcap" >/dev/null &&
+      compgen -G "$d/*.mcap.partial" >/dev/null; then
+      B_PARTIAL=$(ls "$d"/*.mcap.partial | sort | head -n 1) # a log being written
+      B_MCAP=${B_PARTIAL%.partial}
+      B_SIZE=$(stat -c %s "$B_PARTIAL")
       scancel "${SJOB}_$task" || die "4-cancel: scancel ${SJOB}_$task failed"
       B=$task
       T_CANCEL_B=$(now)
@@ -544,10 +549,19 @@ else
   fi
 fi
 
-# (b) the log that B was writing when cancelled must be a finalised MCAP.
+# (b) the log that B was writing when cancelled must be a finalised MCAP under its final name,
+# ending with the "interrupted" event, and no partial log may be left.
 bfile=$(basename "$B_MCAP")
 b_ok=1
-log "checking $bfile: $(stat -c %s "$B_MCAP") bytes (was $B_SIZE when task $B was cancelled)"
+if compgen -G "$SOUT/shard_$B/*.partial" >/dev/null; then
+  b_ok=0
+  log "task $B left partial logs: $(ls "$SOUT/shard_$B"/*.partial | tr '\n' ' ')"
+fi
+if [[ ! -e $B_MCAP ]]; then
+  b_ok=0
+  log "$bfile was not finalised: $(ls "$SOUT/shard_$B" | tr '\n' ' ')"
+fi
+log "checking $bfile: $(stat -c %s "$B_MCAP" 2>/dev/null) bytes (its partial was $B_SIZE when task $B was cancelled)"
 out=$("$ARMLAB" inspect "$B_MCAP" 2>&1)
 rc=$?
 if ((rc == 0)); then
@@ -577,17 +591,24 @@ except Exception as e:  # a truncated file fails in many ways; name the way
     sys.exit(f"unreadable: {type(e).__name__}: {e}")
 if n != st.message_count:
     sys.exit(f"read {n} messages, the statistics say {st.message_count}")
-print(f"summary: {st.message_count} messages on {st.channel_count} channels, all read back")
+import json
+with open(path, "rb") as f:
+    events = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/events"])]
+last = events[-1]["kind"] if events else None
+if last != "interrupted":
+    sys.exit(f"the last event is {last!r}, not 'interrupted'")
+print(f"summary: {st.message_count} messages on {st.channel_count} channels, all read back; last event 'interrupted'")
 PY
 )
   rc=$?
   log "PyPI mcap reader on $bfile: exit $rc: $(tr '\n' ' ' <<<"$out")"
   ((rc == 0)) || b_ok=0
 fi
-for f in "$SOUT/shard_$B"/*.mcap; do # for the record: the logs B finished before the cancel
+for f in "$SOUT/shard_$B"/*.mcap; do # for the record: B's other logs, finished before or at the cancel
   [[ $f == "$B_MCAP" ]] && continue
   "$ARMLAB" inspect "$f" >/dev/null 2>&1 && r=ok || r="NOT valid"
-  log "   (earlier log of task $B, finished before the cancel: $(basename "$f"): $r)"
+  log "   (other log of task $B: $(basename "$f"): $r)"
+  [[ $r == ok ]] || b_ok=0
 done
 if ((b_ok)); then
   pass "4b-mcap: $bfile, being written when task $B was cancelled, is a finalised MCAP"
