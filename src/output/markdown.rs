@@ -238,7 +238,13 @@ pub fn tune_table(c: &[crate::experiment::tune::Choice]) -> String {
             s,
             "| {} | {} | {:.4} | {}× | {} | {} |",
             x.scheme,
-            x.eta,
+            // The best rate of the grid; when even it fails somewhere, the fragment keeps the
+            // base's rate instead, and the table says so in both columns.
+            if x.kept_base {
+                format!("base's (best of the grid: {})", x.eta)
+            } else {
+                x.eta.to_string()
+            },
             x.objective,
             crate::text::short(x.min_margin),
             x.tightest,
