@@ -6,11 +6,10 @@
 
 use super::args::{LiveArgs, ScenarioArgs};
 use super::progress::{CaseBar, ProgressSink};
+use super::suite::{nn_schemes, scan_margins, write_margins};
 use super::{check_signal, out, stop_flag};
 use crate::control::Scheme;
 use crate::error::{Error, Result};
-use crate::experiment::margins::MarginOptions;
-use crate::experiment::robustness::{load_suite, robustness as run_suite};
 use crate::experiment::sweep::{self, Sweep};
 use crate::experiment::{self, Parallel};
 use crate::log::live::{LiveServer, LiveSink};
@@ -23,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 
 /// Print to stdout with a final newline.
-fn print(text: &str) -> Result<()> {
+pub(super) fn print(text: &str) -> Result<()> {
     if text.ends_with('\n') {
         out(text)
     } else {
@@ -32,12 +31,12 @@ fn print(text: &str) -> Result<()> {
 }
 
 /// The exporter a `--json` flag picks.
-fn exporter(json: bool) -> &'static dyn Exporter {
+pub(super) fn exporter(json: bool) -> &'static dyn Exporter {
     if json { &Json } else { &Markdown }
 }
 
 /// Make sure `dir` is a folder that can be written, before any work starts.
-fn output_dir(dir: &Path) -> Result<()> {
+pub(super) fn output_dir(dir: &Path) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
         return Err(Error::input(format!(
             "{}: expected an output folder, but it is a file",
@@ -54,7 +53,7 @@ fn output_dir(dir: &Path) -> Result<()> {
 }
 
 /// Make sure the folder of an output file exists, before any work starts.
-fn output_file(path: &Path) -> Result<()> {
+pub(super) fn output_file(path: &Path) -> Result<()> {
     let parent = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -237,7 +236,7 @@ pub fn compare(
 }
 
 /// A result, or the interruption a signal caused (whatever error stopping produced).
-fn interrupted_or<T>(r: Result<T>, kept: &str) -> Result<T> {
+pub(super) fn interrupted_or<T>(r: Result<T>, kept: &str) -> Result<T> {
     check_signal(kept)?;
     r
 }
@@ -460,144 +459,6 @@ pub fn bench_rss(seconds: f64) -> Result<()> {
     )?;
     let _ = std::fs::remove_file(&path);
     print(&format!("{}", peak_rss_mb().unwrap_or(f64::NAN)))
-}
-
-/// `armlab robustness`.
-pub fn robustness(dir: &Path, set: &[String], batch: usize, json: bool) -> Result<()> {
-    let scenarios = load_suite(dir, set)?;
-    let stop = stop_flag();
-    let par = Parallel {
-        stop: Some(&stop),
-        batch,
-        ..Parallel::default()
-    };
-    let rows = interrupted_or(run_suite(&scenarios, par), "nothing was written")?;
-    print(&exporter(json).robustness(&rows))
-}
-
-/// The controllers a margins or tune command works on: those given, else every one that learns
-/// (the four NN schemes and the two baselines).
-fn nn_schemes(given: &[Scheme]) -> Result<Vec<Scheme>> {
-    if given.is_empty() {
-        return Ok(Scheme::ALL.into_iter().filter(|s| s.learns()).collect());
-    }
-    if let Some(s) = given.iter().find(|s| !s.learns()) {
-        return Err(Error::input(format!(
-            "--schemes: {s} has no learning rate to scan; expected tau, force, u, xd, adaptive or lewis"
-        )));
-    }
-    Ok(given.to_vec())
-}
-
-/// The margins scan of a suite, with a progress bar, `batch` runs per rapier world per thread.
-fn scan_margins(
-    dir: &Path,
-    schemes: &[Scheme],
-    overrides: &[String],
-    batch: usize,
-) -> Result<(Vec<crate::experiment::margins::Margin>, MarginOptions)> {
-    let scenarios = load_suite(dir, overrides)?;
-    let opts = MarginOptions::default();
-    // The grid, then about four refinement runs per pair.
-    let pairs = scenarios.len() * schemes.len();
-    let bar = CaseBar::new(scenarios.len() + pairs * (opts.grid.len() + 4));
-    let tick = || bar.tick();
-    let stop = stop_flag();
-    let par = Parallel {
-        progress: Some(&tick),
-        stop: Some(&stop),
-        batch,
-        ..Parallel::default()
-    };
-    let m = crate::experiment::margins::margins(&scenarios, schemes, &opts, par);
-    drop(bar);
-    Ok((interrupted_or(m, "nothing was written")?, opts))
-}
-
-/// `armlab margins`.
-pub fn margins(
-    dir: &Path,
-    schemes: &[Scheme],
-    overrides: &[String],
-    out_dir: Option<&Path>,
-    batch: usize,
-    json: bool,
-) -> Result<()> {
-    let schemes = nn_schemes(schemes)?;
-    if let Some(d) = out_dir {
-        output_dir(d)?;
-    }
-    let (m, _) = scan_margins(dir, &schemes, overrides, batch)?;
-    if let Some(d) = out_dir {
-        write_margins(&m, d)?;
-    }
-    if json {
-        print(&output::json::pretty(&m))
-    } else {
-        print(&output::markdown::margins_table(&m))
-    }
-}
-
-/// `margins.json` and the margins heatmap (SVG and PNG) in `dir`.
-fn write_margins(m: &[crate::experiment::margins::Margin], dir: &Path) -> Result<()> {
-    output::files::write_atomic(
-        &dir.join("margins.json"),
-        output::json::pretty(m).as_bytes(),
-    )?;
-    let h = crate::plot::heatmap::margins_heatmap(m);
-    for ext in ["svg", "png"] {
-        crate::plot::heatmap::render(&h, &dir.join(format!("margins.{ext}")))?;
-    }
-    Ok(())
-}
-
-/// What `armlab tune` is asked.
-pub struct Tuning<'a> {
-    /// The objective over the suite.
-    pub objective: crate::experiment::tune::Objective,
-    /// The margin every chosen η must keep.
-    pub min_margin: f64,
-    /// Schemes to tune (empty: the four NN schemes).
-    pub schemes: &'a [Scheme],
-    /// Overrides for every scenario.
-    pub overrides: &'a [String],
-    /// Where to write the fragment.
-    pub out: Option<&'a Path>,
-    /// The fragment's `base`.
-    pub base: &'a str,
-    /// Runs sharing one rapier world per thread (0: the default).
-    pub batch: usize,
-}
-
-/// `armlab tune`.
-pub fn tune(suite: &Path, t: Tuning<'_>, json: bool) -> Result<()> {
-    let schemes = nn_schemes(t.schemes)?;
-    if let Some(p) = t.out {
-        output_file(p)?;
-    }
-    let (m, opts) = scan_margins(suite, &schemes, t.overrides, t.batch)?;
-    let first = load_suite(suite, t.overrides)?.remove(0);
-    let choices = crate::experiment::tune::tune(&m, &opts, t.objective, t.min_margin);
-    if let Some(p) = t.out {
-        // The command as typed (with `armlab` for the binary's path), to reproduce the file.
-        let command = std::iter::once("armlab".to_string())
-            .chain(std::env::args().skip(1))
-            .collect::<Vec<_>>()
-            .join(" ");
-        let name = p
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "tuned".into());
-        let extra = crate::scenario::load::table_from_overrides(t.overrides)?;
-        let text =
-            crate::experiment::tune::fragment(&choices, &first, &extra, &command, t.base, &name);
-        output::files::write_atomic(p, text.as_bytes())?;
-    }
-    if json {
-        print(&output::json::pretty(&choices))
-    } else {
-        print(&output::markdown::tune_table(&choices))
-    }
 }
 
 /// This process's peak resident set size (VmHWM), in MB, where /proc tells it.

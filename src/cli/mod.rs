@@ -1,5 +1,6 @@
 //! The command line: arguments are parsed ([`args`]), turned into validated scenarios, and only
-//! then run, one function per command ([`commands`]).
+//! then run, one function per command ([`commands`]; those over a suite of scenarios in
+//! [`suite`]).
 //!
 //! Exit codes are mapped in one place, [`exit_code`]: 0 on success, 2 for bad input, 1 for a run
 //! failure.
@@ -8,6 +9,7 @@ pub mod args;
 pub mod commands;
 pub mod progress;
 pub mod signals;
+pub mod suite;
 
 pub use args::{Cli, Command, LiveArgs, ScenarioArgs};
 
@@ -75,6 +77,7 @@ pub fn out(text: &str) -> Result<(), Error> {
 /// Carry out a parsed command line.
 pub fn execute(cli: Cli) -> Result<(), Error> {
     use commands::*;
+    use suite::*;
     match cli.command {
         Command::Run {
             scenario,

@@ -156,7 +156,7 @@ fn finite(v: &Value<'_>) -> bool {
 fn message<M>(buf: &mut Vec<u8>, names: &mut Vec<u8>, fields: &[Field<M>], m: &M) {
     names.clear();
     let mut j = Json(buf);
-    j.0.push(b'{');
+    j.raw("{");
     for f in fields {
         let v = (f.get)(m);
         if !finite(&v) {

@@ -21,6 +21,7 @@ pub mod figures;
 pub mod geometry;
 pub mod heatmap;
 pub mod log_plot;
+pub mod marks;
 pub mod style;
 
 pub use figures::{PATH_WINDOW_S, Runs};
