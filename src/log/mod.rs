@@ -50,7 +50,7 @@ pub use read::{ChannelInfo, Inspection, inspect, inspect_bytes, read_topic};
 pub use recover::recover;
 pub use writer::{LogOptions, McapSink};
 
-use crate::sim::Summary;
+use crate::sim::{Record, RunEvent, Summary};
 use serde_json::Value;
 use std::collections::BTreeMap;
 
@@ -103,4 +103,48 @@ pub fn summary_metadata(summary: &Summary) -> BTreeMap<String, String> {
             (k, s)
         })
         .collect()
+}
+
+/// Which control instants a log keeps: instant i when i is a multiple of `every`, and the one a
+/// run diverged in always. The file sink and the live sink both thin through it.
+#[derive(Debug)]
+pub struct Thinning<const N: usize> {
+    every: usize,
+    k: usize,
+    /// The last record thinning skipped, kept in case the run diverges on it.
+    skipped: Option<Record<N>>,
+}
+
+impl<const N: usize> Thinning<N> {
+    /// Keep one control instant in `every` (at least 1).
+    pub fn new(every: usize) -> Self {
+        Self {
+            every: every.max(1),
+            k: 0,
+            skipped: None,
+        }
+    }
+
+    /// True when `rec`, the next control instant, is to be logged; otherwise it is kept aside.
+    #[inline]
+    pub fn keep(&mut self, rec: &Record<N>) -> bool {
+        let k = self.k;
+        self.k += 1;
+        if k.is_multiple_of(self.every) {
+            self.skipped = None;
+            true
+        } else {
+            self.skipped = Some(*rec);
+            false
+        }
+    }
+
+    /// The skipped record to log before `event`: the state the run diverged in, if thinning
+    /// skipped it.
+    pub fn before(&mut self, event: &RunEvent) -> Option<Record<N>> {
+        match event {
+            RunEvent::Diverged(_) => self.skipped.take(),
+            _ => None,
+        }
+    }
 }

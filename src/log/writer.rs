@@ -78,13 +78,10 @@ pub struct McapSink<const N: usize = LINKS> {
     spare: Receiver<Vec<Record<N>>>,
     batch: Vec<Record<N>>,
     thread: Option<JoinHandle<anyhow::Result<LogFile>>>,
-    log_every: usize,
     flush_every_s: f64,
     /// Simulated time of the next flush, in s.
     next_flush_s: f64,
-    /// The last record that thinning skipped, kept in case the run diverges on it.
-    skipped: Option<Record<N>>,
-    k: usize,
+    thinning: super::Thinning<N>,
 }
 
 impl McapSink<LINKS> {
@@ -184,11 +181,9 @@ impl<const N: usize> McapSink<N> {
             spare,
             batch: Vec::with_capacity(BATCH),
             thread: Some(thread),
-            log_every: opts.log_every,
             flush_every_s: opts.flush_every_s,
             next_flush_s: opts.flush_every_s,
-            skipped: None,
-            k: 0,
+            thinning: super::Thinning::new(opts.log_every),
         })
     }
 
@@ -264,16 +259,12 @@ impl<const N: usize> McapSink<N> {
 impl<const N: usize> Sink<N> for McapSink<N> {
     #[inline]
     fn record(&mut self, rec: &Record<N>) -> anyhow::Result<()> {
-        let k = self.k;
-        self.k += 1;
         if self.tx.is_none() {
             return self.send_closed();
         }
-        if !k.is_multiple_of(self.log_every) {
-            self.skipped = Some(*rec);
+        if !self.thinning.keep(rec) {
             return Ok(());
         }
-        self.skipped = None;
         self.batch.push(*rec);
         if rec.t_s >= self.next_flush_s {
             // By simulated time, so that the chunks, hence the bytes, are the same every run.
@@ -292,9 +283,7 @@ impl<const N: usize> Sink<N> for McapSink<N> {
 
     fn event(&mut self, t_s: f64, event: &RunEvent) -> anyhow::Result<()> {
         // The state a run diverged in is always logged, even when thinning skipped it.
-        if matches!(event, RunEvent::Diverged(_))
-            && let Some(rec) = self.skipped.take()
-        {
+        if let Some(rec) = self.thinning.before(event) {
             self.batch.push(rec);
         }
         // Records before the event go first, so that the file keeps the run's order.

@@ -43,10 +43,7 @@ pub struct LiveSink<'a> {
     scene: Option<Vec<u8>>,
     pacing: Pacing,
     stop: Option<&'a AtomicBool>,
-    log_every: usize,
-    k: usize,
-    /// The last record that thinning skipped, kept in case the run diverges on it.
-    skipped: Option<Record<LINKS>>,
+    thinning: crate::log::Thinning<LINKS>,
 }
 
 impl<'a> LiveSink<'a> {
@@ -74,9 +71,7 @@ impl<'a> LiveSink<'a> {
             scene: Some(scene),
             pacing: Pacing { speed, start: None },
             stop,
-            log_every,
-            k: 0,
-            skipped: None,
+            thinning: crate::log::Thinning::new(log_every),
         })
     }
 
@@ -109,21 +104,15 @@ impl<'a> LiveSink<'a> {
 impl Sink<LINKS> for LiveSink<'_> {
     fn record(&mut self, rec: &Record<LINKS>) -> anyhow::Result<()> {
         self.pacing.wait(rec.t_s, self.stop);
-        let k = self.k;
-        self.k += 1;
-        if !k.is_multiple_of(self.log_every) {
-            self.skipped = Some(*rec);
+        if !self.thinning.keep(rec) {
             return Ok(());
         }
-        self.skipped = None;
         self.publish_record(rec)
     }
 
     fn event(&mut self, t_s: f64, event: &RunEvent) -> anyhow::Result<()> {
         // As in the file: the state a run diverged in is always sent.
-        if matches!(event, RunEvent::Diverged(_))
-            && let Some(rec) = self.skipped.take()
-        {
+        if let Some(rec) = self.thinning.before(event) {
             self.publish_record(&rec)?;
         }
         self.publish_event(&event_row(t_s, event));
