@@ -196,9 +196,11 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
     let sc = scenario(60.0);
     let reps = 5;
     let threads = rayon::current_num_threads().max(1);
-    // 9 budgeted items per repetition (2 plants, 6 loops, 1 logged loop), plus 4 sweeps of a
-    // fixed size (about 3 budgets at the default).
-    let budget = (seconds / (reps as f64 * 12.0)).max(0.02);
+    // 2 + Scheme::ALL.len() + 1 budgeted items per repetition (the plants, the loops, the logged
+    // loop); the 4 sweeps and the margins workload have fixed sizes (about 10 s in all on this
+    // project's machine), so the whole takes about `seconds` + 10 s.
+    let items = 3 + Scheme::ALL.len();
+    let budget = (seconds / (reps * items) as f64).max(0.02);
     // Enough 1 s runs to fill two worlds of the default batch size per thread, every controller
     // alike: batched and unbatched runs do the same work, long enough (about 0.1 s at the
     // fastest) for the figure to be steady.
@@ -228,11 +230,12 @@ pub fn run(seconds: f64, logged_sink: &mut dyn FnMut() -> Box<dyn Sink<LINKS>>) 
         logged.push(loop_rate(budget, &sc, Scheme::U, &mut || {
             vec![logged_sink()]
         }));
-        // Each ratio's two rates are measured one after the other.
+        // Each ratio's two rates are measured one right after the other: all / 1 thread
+        // unbatched, batched / unbatched on 1 thread, all / 1 thread batched.
+        sweep_all.push(sweep_rate(threads, 1, &cases));
         sweep1.push(sweep_rate(1, 1, &cases));
         batched1.push(sweep_rate(1, batch_size, &cases));
         batched_all.push(sweep_rate(threads, batch_size, &cases));
-        sweep_all.push(sweep_rate(threads, 1, &cases));
     }
     let rapier_med = median(rapier);
     let loop_steps: BTreeMap<String, f64> = loops

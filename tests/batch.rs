@@ -91,20 +91,29 @@ fn arms_in_one_world_are_bit_identical_to_each_alone_as_others_leave_and_join() 
         .map(|i| (i, batch.insert(spec(i)), RapierArm::new(spec(i), settings)))
         .collect();
     let mut compared = 0;
+    let mut freed = Vec::new();
     for k in 0..3000 {
         if k == 1000 {
             // Two arms finish: they leave the world (one from the middle of the slots).
             for i in [1, 4] {
                 let at = arms.iter().position(|a| a.0 == i).unwrap();
-                batch.remove(arms.remove(at).1);
+                let id = arms.remove(at).1;
+                batch.remove(id);
+                freed.push(id);
             }
             assert_eq!(batch.len(), 4);
         }
         if k == 1500 {
             // Two new arms join the running world (reusing the freed slots) and start at t = 0.
             for i in [6, 7] {
-                arms.push((i, batch.insert(spec(i)), RapierArm::new(spec(i), settings)));
+                let id = batch.insert(spec(i));
+                assert!(
+                    freed.contains(&id),
+                    "arm {i} took a new slot {id:?}, not a freed one"
+                );
+                arms.push((i, id, RapierArm::new(spec(i), settings)));
             }
+            assert_eq!(batch.len(), 6);
         }
         for (i, id, alone) in arms.iter_mut() {
             drive(&mut batch.arm(*id), *i, k);
@@ -250,6 +259,9 @@ fn run_many_gives_every_case_the_same_records_for_any_batch_size_and_thread_coun
             );
         }
     }
+    // The cases did share worlds: identical results alone cannot show it.
+    let peak = armlab::experiment::batch::peak_arms_per_world();
+    assert!(peak >= 3, "at most {peak} arm(s) ever shared a world");
     // The mix was real: one sink error, one divergence, and full runs around them.
     assert!(alone[7].starts_with("error: disk full"), "{}", alone[7]);
     assert_eq!(

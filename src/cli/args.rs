@@ -245,7 +245,8 @@ pub enum Command {
     },
     /// Measure steps per second on this machine: plants, loops, logging, sweeps, memory.
     Bench {
-        /// Wall-clock budget, in s.
+        /// Wall-clock budget of the budgeted measurements, in s (the sweeps and the margins
+        /// workload have fixed sizes and add about 10 s).
         #[arg(long, default_value_t = 20.0)]
         seconds: f64,
         /// Print JSON.

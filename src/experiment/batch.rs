@@ -7,8 +7,9 @@
 //! world stays full and only B cases per thread are ever in flight (memory stays flat in the
 //! number of cases). The world steps once per physics step for all its arms; each arm's
 //! [`Runner`] opens its own control periods, so cases with different control periods, durations
-//! or events share a world. A case that ends,
-//! diverges or is stopped leaves the world at once and costs nothing more.
+//! or events share a world. A case that ends or diverges leaves the world at once, one that is
+//! stopped or whose sink fails at its next control instant or period end, and then costs nothing
+//! more.
 //!
 //! Every arm's physics is bit-identical to the same case in a world of its own (see
 //! [`crate::plant::batch`]); results therefore do not depend on B, on the thread count or on
@@ -24,6 +25,15 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
+
+/// The most arms any world of this process has held at once.
+static PEAK_ARMS: AtomicUsize = AtomicUsize::new(0);
+
+/// The most arms any batched world of this process has held at once: evidence, for the tests
+/// and the curious, that cases did share worlds (their results cannot show it, being identical).
+pub fn peak_arms_per_world() -> usize {
+    PEAK_ARMS.load(Ordering::Relaxed)
+}
 
 /// Arms per world per thread when [`Parallel::batch`] is 0.
 ///
@@ -209,6 +219,7 @@ fn lane<S, F>(
         if flights.is_empty() {
             return;
         }
+        PEAK_ARMS.fetch_max(flights.len(), Ordering::Relaxed);
         let started = Instant::now();
         let stop = stopped();
         let mut j = 0;

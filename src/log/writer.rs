@@ -75,7 +75,7 @@ pub struct McapSink<const N: usize = LINKS> {
     path: PathBuf,
     tx: Option<SyncSender<Msg<N>>>,
     /// Emptied batch buffers coming back from the writer thread.
-    spare: Receiver<Vec<Record<N>>>,
+    spare: Option<Receiver<Vec<Record<N>>>>,
     batch: Vec<Record<N>>,
     thread: Option<JoinHandle<anyhow::Result<LogFile>>>,
     flush_every_s: f64,
@@ -178,7 +178,7 @@ impl<const N: usize> McapSink<N> {
         Ok(Self {
             path: path.to_path_buf(),
             tx: Some(tx),
-            spare,
+            spare: Some(spare),
             batch: Vec::with_capacity(BATCH),
             thread: Some(thread),
             flush_every_s: opts.flush_every_s,
@@ -219,8 +219,9 @@ impl<const N: usize> McapSink<N> {
         }
         let next = self
             .spare
-            .try_recv()
-            .unwrap_or_else(|_| Vec::with_capacity(BATCH));
+            .as_ref()
+            .and_then(|r| r.try_recv().ok())
+            .unwrap_or_else(|| Vec::with_capacity(BATCH));
         let full = std::mem::replace(&mut self.batch, next);
         self.send(Msg::Records(full))
     }
@@ -241,6 +242,10 @@ impl<const N: usize> McapSink<N> {
             .join()
             .map_err(|_| anyhow!("the MCAP writer thread panicked"))
             .and_then(|r| r);
+        // The record buffers are not needed any more: a closed sink that is kept (a sweep keeps
+        // every case's until the end) must not hold on to them.
+        self.batch = Vec::new();
+        self.spare = None;
         let result = match (written, flushed) {
             (Ok(file), Ok(())) => file
                 .commit(&self.path)
