@@ -3,9 +3,9 @@
 //! Cases are grouped by the physics settings a world holds for all its arms ([`WorldKey`]: dt,
 //! substeps, PGS iterations, gravity). Each worker thread keeps one [`RapierBatch`] of up to B
 //! arms and refills it from its group's queue as cases end (each group's cases are dealt
-//! round-robin to the workers, and a worker left with no case takes from the others'), so the
-//! world stays full and only B cases per thread are ever in flight (memory stays flat in the
-//! number of cases). The world steps once per physics step for all its arms; each arm's
+//! round-robin to the workers, and a worker left with no case of its own takes from the
+//! others'), so the world stays full and only B cases per thread are ever in flight (memory
+//! stays flat in the number of cases). The world steps once per physics step for all its arms; each arm's
 //! [`Runner`] opens its own control periods, so cases with different control periods, durations
 //! or events share a world. A case that ends or diverges leaves the world at once, one that is
 //! stopped or whose sink fails at its next control instant or period end, and then costs nothing
@@ -60,7 +60,7 @@ impl Queue {
 /// The cases of one world key, dealt round-robin into one queue per worker.
 struct Group {
     key: WorldKey,
-    /// Worker j's queue is `queues[j]`; a worker whose queue and world are empty takes from the
+    /// Worker j's queue is `queues[j]`; a worker whose own queue is empty takes from the
     /// others'.
     queues: Vec<Queue>,
     /// Arms per world for this group: B, or fewer so that every worker gets some.
@@ -68,13 +68,12 @@ struct Group {
 }
 
 impl Group {
-    /// The next case for worker `j`: from its own queue, else, if `idle` (its world is empty),
-    /// from another's, whose cases would otherwise wait for a free slot in that worker's world
-    /// (so that a worker whose cases ended early, by diverging say, does not sit idle).
-    fn take(&self, j: usize, idle: bool) -> Option<usize> {
+    /// The next case for worker `j`: from its own queue, else from another's, whose cases would
+    /// otherwise wait for a free slot in that worker's world (so that a worker whose cases ended
+    /// early, by diverging say, neither sits idle nor runs a half-empty world).
+    fn take(&self, j: usize) -> Option<usize> {
         let n = self.queues.len();
-        let others = if idle { n } else { 1 };
-        (0..others).find_map(|d| self.queues[(j + d) % n].take())
+        (0..n).find_map(|d| self.queues[(j + d) % n].take())
     }
 }
 
@@ -208,9 +207,8 @@ fn lane<S, F>(
     let mut world = RapierBatch::<LINKS>::new(g.key);
     let mut flights: Vec<Flight<S>> = Vec::with_capacity(g.slots);
     loop {
-        let idle = flights.is_empty();
         while flights.len() < g.slots && !stopped() {
-            let Some(i) = g.take(worker, idle) else { break };
+            let Some(i) = g.take(worker) else { break };
             match start(cases, i, &mut world, make) {
                 Ok(f) => flights.push(f),
                 Err(e) => done(i, Err(e)),
