@@ -9,8 +9,9 @@
 
 mod common;
 
-use armlab::arm::{Arm, Params, elbow_of};
+use armlab::arm::{Arm, LINK_PARAMS, Params};
 use armlab::control::SlotineLi;
+use armlab::control::reference::JointReference;
 use armlab::plant::{AnalyticArm, Plant, PlantView};
 use armlab::scenario::{LINKS, Scenario};
 use armlab::sim::{Runner, Step};
@@ -18,7 +19,7 @@ use common::paper;
 use nalgebra::{SMatrix, SVector};
 
 /// Number of inertial parameters of the two-link arm.
-const P: usize = 4 * LINKS;
+const P: usize = LINK_PARAMS * LINKS;
 
 fn flat(a: &Params<LINKS>) -> SVector<f64, P> {
     SVector::from_iterator(a.iter().flatten().copied())
@@ -48,20 +49,13 @@ fn slotine_li_run(sc: &Scenario) -> Vec<LyapunovSample> {
     let mut runner = Runner::new(&cfg);
     let g = &sc.controller.adaptive;
     let (lambda, kd) = (SVector::from(g.lambda), SVector::from(g.kd));
-    let elbow = elbow_of(&SVector::from(sc.arm.q0_rad));
-    let mut near = SVector::from(sc.arm.q0_rad);
+    // The controller's own reference: the same branch, continuity and singularity handling.
+    let mut reference = JointReference::new(&SVector::from(sc.arm.q0_rad), sc.singularity());
     let mut out = Vec::new();
     loop {
         let t = plant.time_s();
         let (q, qd) = (plant.q(), plant.qd());
-        let des = traj.sample(t);
-        let r = truth.joint_motion(
-            (&des.x, &des.xd, &des.xdd),
-            elbow,
-            &near,
-            &Default::default(),
-        );
-        near = r.q;
+        let r = reference.sample(&truth, &traj.sample(t));
         let s = (qd - r.qd) + lambda.component_mul(&(q - r.q));
         let a_hat = flat(c.estimate());
         let a_err = a_hat - a_true;
@@ -169,19 +163,11 @@ fn slotine_li_tracking_converges_with_parameter_error_only() {
 /// instants: its range is what the path excites.
 fn excitation(sc: &Scenario, arm: &Arm<LINKS>) -> SMatrix<f64, P, P> {
     let traj = sc.trajectory();
-    let elbow = elbow_of(&SVector::from(sc.arm.q0_rad));
-    let mut near = SVector::from(sc.arm.q0_rad);
+    let mut reference = JointReference::new(&SVector::from(sc.arm.q0_rad), sc.singularity());
     let mut m = SMatrix::<f64, P, P>::zeros();
     let n = (sc.timing.duration_s / sc.timing.control_period_s).round() as usize;
     for k in 0..n {
-        let des = traj.sample(k as f64 * sc.timing.control_period_s);
-        let r = arm.joint_motion(
-            (&des.x, &des.xd, &des.xdd),
-            elbow,
-            &near,
-            &Default::default(),
-        );
-        near = r.q;
+        let r = reference.sample(arm, &traj.sample(k as f64 * sc.timing.control_period_s));
         let y = arm.regressor(&r.q, &r.qd, &r.qd, &r.qdd);
         let cols: Vec<_> = y.cols.iter().flatten().copied().collect();
         let y = SMatrix::<f64, LINKS, P>::from_columns(&cols);

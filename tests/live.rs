@@ -335,6 +335,7 @@ fn a_live_run_serves_every_topic_with_the_messages_of_its_log() {
 fn ctrl_c_during_a_live_run_stops_it_and_still_finalises_the_log() {
     let d = tmp_dir("live-int");
     let out = d.join("long.mcap");
+    let started = std::time::Instant::now();
     let live = Live::start(&[
         "--set",
         "timing.duration_s=3000",
@@ -349,6 +350,7 @@ fn ctrl_c_during_a_live_run_stops_it_and_still_finalises_the_log() {
     let mut got = Received::default();
     got.read_until(&mut ws, &subs, |r| r.count(topics::TF) >= 5);
     let (code, stderr) = live.interrupt();
+    let elapsed_s = started.elapsed().as_secs_f64();
     // As any run stopped by SIGINT: 128 + 2, the log finalised.
     assert_eq!(code, Some(130), "{stderr:?}");
     assert!(
@@ -361,9 +363,11 @@ fn ctrl_c_during_a_live_run_stops_it_and_still_finalises_the_log() {
     );
     let info = log::inspect(&out).unwrap();
     assert!(info.summary().is_some(), "{:?}", info.problems);
-    // Real time: far fewer instants than the 300 000 of the whole run were logged.
+    // Paced to real time: no more control instants (100 per simulated second) than the wall
+    // time the run had, with room for start-up; unpaced, it would have run ~250 times faster.
     let n = info.channel(topics::TF).unwrap().messages;
-    assert!((5..300_000).contains(&n), "{n} instants");
+    let most = (100.0 * elapsed_s * 1.2) as u64 + 20;
+    assert!((5..=most).contains(&n), "{n} instants in {elapsed_s:.2} s");
     std::fs::remove_dir_all(&d).ok();
 }
 

@@ -290,3 +290,70 @@ fn a_path_the_joint_space_baselines_cannot_follow_is_refused_for_them_only() {
     // The Cartesian controllers run it (through the damped inverse, with a warning).
     Scenario::parse(PAPER_TOML, "ok.toml", &[path.to_string()]).unwrap();
 }
+
+/// `input_scale` maps every input the network sees over the run into [−1, 1], and each input
+/// that varies reaches ±1 at both ends of its range: on the paper's joint sines, a circle, and
+/// the delayed inputs (three copies of X_d).
+#[test]
+fn the_input_map_takes_every_network_input_onto_minus_one_to_one() {
+    use armlab::scenario::LINKS;
+    let cases = [
+        ("scenarios/paper.toml", vec![]),
+        ("scenarios/generalisation/circle.toml", vec![]),
+        (
+            "scenarios/paper.toml",
+            vec!["controller.nn.inputs=\"delayed\"".to_string()],
+        ),
+    ];
+    for (file, set) in cases {
+        let sc = Scenario::load(Path::new(file), &set).unwrap();
+        let map = sc.input_scale();
+        assert_eq!(map.offset.len(), 3 * LINKS);
+        let traj = sc.trajectory();
+        let dt = sc.timing.control_period_s;
+        let n = (sc.timing.duration_s / dt).round() as usize;
+        let (mut lo, mut hi) = ([f64::INFINITY; 3 * LINKS], [f64::NEG_INFINITY; 3 * LINKS]);
+        for k in 0..=n {
+            let d = traj.sample(k as f64 * dt);
+            let delayed = sc.controller.nn.inputs == armlab::control::NnInputs::Delayed;
+            let x: Vec<f64> = if delayed {
+                [d.x, d.x, d.x]
+                    .iter()
+                    .flat_map(|v| v.iter().copied())
+                    .collect()
+            } else {
+                [d.x, d.xd, d.xdd]
+                    .iter()
+                    .flat_map(|v| v.iter().copied())
+                    .collect()
+            };
+            for j in 0..3 * LINKS {
+                let y = (x[j] - map.offset[j]) * map.gain[j];
+                lo[j] = lo[j].min(y);
+                hi[j] = hi[j].max(y);
+            }
+        }
+        for j in 0..3 * LINKS {
+            assert!(
+                lo[j] >= -1.0 - 1e-9 && hi[j] <= 1.0 + 1e-9,
+                "{file} {set:?} input {j}: {}..{}",
+                lo[j],
+                hi[j]
+            );
+            if map.gain[j] != 1.0 {
+                assert!(
+                    (lo[j] + 1.0).abs() < 1e-9 && (hi[j] - 1.0).abs() < 1e-9,
+                    "{file} {set:?} input {j}: {}..{}",
+                    lo[j],
+                    hi[j]
+                );
+            }
+        }
+        // The paths move in both coordinates: at least the positions are scaled.
+        assert!(
+            map.gain[..LINKS].iter().all(|g| *g != 1.0),
+            "{file}: {:?}",
+            map.gain
+        );
+    }
+}

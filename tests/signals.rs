@@ -66,8 +66,16 @@ fn assert_logs_finalised(dir: &Path) -> usize {
         assert!(info.summary().is_some(), "{}: no summary", log.display());
         let events = armlab::log::read_topic(log, "/events").unwrap();
         let interrupted = events.iter().any(|e| e["kind"] == "interrupted");
-        let complete = info.summary().unwrap()["steps"] != "0";
-        assert!(interrupted || complete, "{}", log.display());
+        // Or the case ran to its end before the signal: every physics step of its duration.
+        let sc: toml::Table = info.metadata["scenario"]["toml"].parse().unwrap();
+        let t = |k: &str| sc["timing"][k].as_float().unwrap();
+        let all = (t("duration_s") / t("physics_dt_s")).round().to_string();
+        let complete = info.summary().unwrap()["steps"] == all;
+        assert!(
+            interrupted != complete,
+            "{}: interrupted {interrupted}, complete {complete}",
+            log.display()
+        );
     }
     logs.len()
 }
@@ -217,4 +225,18 @@ fn sigkill_keeps_the_old_log_and_leaves_a_partial_one_that_recover_rewrites() {
         assert!((m["t"].as_f64().unwrap() - k as f64 * 0.01).abs() < 1e-9);
     }
     assert!(partial.exists(), "recover must not consume its input");
+    // The partial log says why reading stopped; a complete one says nothing was missing.
+    let stopped = r["stopped"].as_str().unwrap();
+    assert!(
+        stopped.contains("never closed") || stopped.contains("footer"),
+        "{stopped}"
+    );
+    let o = common::armlab(&[
+        "recover",
+        out.to_str().unwrap(),
+        d.join("again.mcap").to_str().unwrap(),
+        "--json",
+    ]);
+    let r: serde_json::Value = serde_json::from_str(&common::stdout(&o)).unwrap();
+    assert_eq!(r["stopped"], "nothing: the log was complete");
 }

@@ -28,7 +28,7 @@ pub mod regressor;
 pub use cartesian::{Cartesian, Singularity};
 pub use inverse::{JointMotion, elbow_of};
 pub use linalg::{determinant, inverse};
-pub use regressor::{Params, Regressor};
+pub use regressor::{LINK_PARAMS, Params, Regressor};
 
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};

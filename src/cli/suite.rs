@@ -48,9 +48,9 @@ pub(super) fn scan_margins(
 ) -> Result<(Vec<crate::experiment::margins::Margin>, MarginOptions)> {
     let scenarios = load_suite(dir, overrides)?;
     let opts = MarginOptions::default();
-    // The grid, then about four refinement runs per pair.
-    let pairs = scenarios.len() * schemes.len();
-    let bar = CaseBar::new(scenarios.len() + pairs * (opts.grid.len() + 4));
+    // ct once per scenario, then each pair's grid and about four refinement runs.
+    let per_scenario: usize = schemes.iter().map(|s| opts.grid(*s).len() + 4).sum();
+    let bar = CaseBar::new(scenarios.len() * (1 + per_scenario));
     let tick = || bar.tick();
     let stop = stop_flag();
     let par = Parallel {

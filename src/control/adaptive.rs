@@ -146,6 +146,7 @@ mod tests {
         let cmd = c.control(&sensed, &Desired { x, xd, xdd });
         let want = arm.mass_matrix(&q) * qdd + arm.bias(&q, &qd);
         assert!((cmd.tau - want).amax() < 1e-9, "{} vs {want}", cmd.tau);
+        // Φ = Y (â − â₀), which starts at zero (it would not, were Φ the whole model Y â).
         assert!(cmd.phi.amax() < 1e-9);
         let moved: f64 = c
             .estimate()

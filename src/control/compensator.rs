@@ -133,6 +133,22 @@ impl<const N: usize> Compensator<N> {
         sizes.extend(&cfg.hidden);
         sizes.push(N);
         let past = 3 * N * (cfg.train_delay_periods + 1);
+        // The flag and the map say one thing twice: a map whenever, and only when, the law is on,
+        // with one offset and one gain per input (`zip` would silently drop the rest).
+        assert_eq!(
+            cfg.robust.input_scale,
+            cfg.input_scale.is_some(),
+            "robust.input_scale and the input map must agree"
+        );
+        if let Some(m) = &cfg.input_scale {
+            assert!(
+                m.offset.len() == 3 * N && m.gain.len() == 3 * N,
+                "an input map needs {} offsets and gains, got {} and {}",
+                3 * N,
+                m.offset.len(),
+                m.gain.len()
+            );
+        }
         Self {
             net: Mlp::new(&sizes, cfg.activation, cfg.seed),
             kp_train: kp * cfg.kp_train_factor,

@@ -265,6 +265,12 @@ impl Mlp {
     }
 
     /// Project the weights onto the ball ‖w‖₂ ≤ `max` (scale them down if outside).
+    ///
+    /// The momentum term keeps the step as the update made it, before the projection (the
+    /// heavy-ball step is projected, not the velocity): at the bound, outward momentum builds up
+    /// to at most η‖g‖/(1 − α) and takes a few periods to turn when the gradient does. Making Δw
+    /// the projected displacement instead is the other common choice; the measured tables of the
+    /// README were made with this one.
     pub fn project(&mut self, max: f64) {
         let n = self.weight_norm();
         if n > max {

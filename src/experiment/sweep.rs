@@ -466,7 +466,7 @@ fn short(fp: &str) -> &str {
     &fp[..fp.len().min(12)]
 }
 
-fn quantile(sorted: &[f64], p: f64) -> f64 {
+pub(crate) fn quantile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }

@@ -89,15 +89,18 @@ fn margin_at(m: &Margin, eta: f64) -> f64 {
     top / eta
 }
 
+/// The objective over a suite's ratios: the worst, or the median (nearest rank, as a sweep's
+/// quantiles are); ∞ for none.
 fn aggregate(v: &mut [f64], objective: Objective) -> f64 {
     if v.is_empty() {
         return f64::INFINITY;
     }
     v.sort_by(f64::total_cmp);
-    match objective {
-        Objective::Worst => v.last().copied().unwrap_or(f64::INFINITY),
-        Objective::Median => v[(v.len() - 1) / 2],
-    }
+    let p = match objective {
+        Objective::Worst => 1.0,
+        Objective::Median => 0.5,
+    };
+    super::sweep::quantile(v, p)
 }
 
 /// Choose η for every scheme of `margins` over its grid.
@@ -241,4 +244,139 @@ pub fn fragment(
         t.insert(k, v);
     }
     s + &toml::to_string(&t).expect("a table serialises")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::margins::{MarginOptions, Probe};
+
+    /// A scan of `scheme` on `scenario` against ct's late error of 1 m: `(η, ratio to ct, works)`
+    /// per grid point, a ratio of ∞ meaning the run diverged.
+    fn scan(scenario: &str, probes: &[(f64, f64, bool)]) -> Margin {
+        let probes: Vec<Probe> = probes
+            .iter()
+            .map(|&(eta, ratio, works)| Probe {
+                eta,
+                rms_error_late_m: if ratio.is_finite() { ratio } else { f64::NAN },
+                diverged: !ratio.is_finite(),
+                works,
+            })
+            .collect();
+        Margin {
+            scheme: Scheme::U,
+            scenario: scenario.into(),
+            eta_own: 0.1,
+            ct_rms_error_late_m: 1.0,
+            eta_low: None,
+            eta_high: None,
+            eta_best: None,
+            rms_error_late_best_m: None,
+            margin: None,
+            converges_anywhere: probes.iter().any(|p| p.works),
+            intervals: Vec::new(),
+            open_above: false,
+            probes,
+        }
+    }
+
+    fn opts() -> MarginOptions {
+        MarginOptions {
+            grid: vec![0.1, 0.2, 0.4, 0.8],
+            lewis_grid: vec![1.0],
+            refine_to: 1.25,
+        }
+    }
+
+    const INF: f64 = f64::INFINITY;
+
+    /// A works up to 0.4 and diverges at 0.8; B works everywhere; C converges nowhere.
+    fn suite() -> Vec<Margin> {
+        vec![
+            scan(
+                "a",
+                &[
+                    (0.1, 0.5, true),
+                    (0.2, 0.3, true),
+                    (0.4, 0.2, true),
+                    (0.8, INF, false),
+                ],
+            ),
+            scan(
+                "b",
+                &[
+                    (0.1, 0.6, true),
+                    (0.2, 0.4, true),
+                    (0.4, 0.3, true),
+                    (0.8, 0.25, true),
+                ],
+            ),
+            scan(
+                "c",
+                &[
+                    (0.1, 2.0, false),
+                    (0.2, 3.0, false),
+                    (0.4, INF, false),
+                    (0.8, INF, false),
+                ],
+            ),
+        ]
+    }
+
+    #[test]
+    fn the_best_rate_that_keeps_the_margin_everywhere_is_chosen() {
+        // Margins (edge / η): on a 4, 2, 1, 0 and on b 8, 4, 2, 1; a margin of 2 leaves 0.1 and
+        // 0.2, whose worst ratios are 0.6 and 0.4.
+        let c = &tune(&suite(), &opts(), Objective::Worst, 2.0)[0];
+        assert_eq!((c.eta, c.objective, c.min_margin), (0.2, 0.4, 2.0));
+        assert_eq!(c.tightest, "a");
+        assert!(c.feasible && !c.kept_base && c.shortfall().is_none());
+        // The scenario where nothing works is left out and named, not counted as the worst.
+        assert_eq!(c.excluded, ["c"]);
+        // The median of two is the lower (nearest rank): 0.3 at 0.2 against 0.5 at 0.1.
+        let m = &tune(&suite(), &opts(), Objective::Median, 2.0)[0];
+        assert_eq!((m.eta, m.objective), (0.2, 0.3));
+        // Without a margin to keep, 0.4 is best (worst ratio 0.3) though it sits at a's edge.
+        let free = &tune(&suite(), &opts(), Objective::Worst, 1.0)[0];
+        assert_eq!((free.eta, free.objective, free.min_margin), (0.4, 0.3, 1.0));
+    }
+
+    #[test]
+    fn with_no_rate_keeping_the_margin_the_widest_is_taken_if_it_works_everywhere() {
+        let c = &tune(&suite(), &opts(), Objective::Worst, 5.0)[0];
+        assert_eq!((c.eta, c.min_margin), (0.1, 4.0));
+        assert!(!c.feasible && !c.kept_base);
+        assert!(c.shortfall().unwrap().contains("widest"));
+        // When every rate fails somewhere (d works only where a diverges), the base's is kept.
+        let mut s = suite();
+        s.push(scan(
+            "d",
+            &[
+                (0.1, 2.0, false),
+                (0.2, 2.0, false),
+                (0.4, 2.0, false),
+                (0.8, 0.9, true),
+            ],
+        ));
+        let k = &tune(&s, &opts(), Objective::Worst, 2.0)[0];
+        assert_eq!(k.min_margin, 0.0);
+        assert!(!k.feasible && k.kept_base);
+        assert!(k.shortfall().unwrap().contains("base's rate is kept"));
+    }
+
+    #[test]
+    fn equal_objectives_go_to_the_larger_rate() {
+        let s = vec![scan(
+            "a",
+            &[
+                (0.1, 0.5, true),
+                (0.2, 0.5, true),
+                (0.4, 0.5, true),
+                (0.8, 0.5, true),
+            ],
+        )];
+        let c = &tune(&s, &opts(), Objective::Worst, 2.0)[0];
+        // 0.8 is the edge itself (margin 1); of 0.1, 0.2 and 0.4 (margins 8, 4, 2) the largest.
+        assert_eq!((c.eta, c.min_margin), (0.4, 2.0));
+    }
 }

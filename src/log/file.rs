@@ -46,11 +46,6 @@ impl LogFile {
         })
     }
 
-    /// The file being written.
-    pub fn temp_path(&self) -> &Path {
-        &self.temp
-    }
-
     /// Flush, sync to disk, and rename the file to `path`.
     pub fn commit(self, path: &Path) -> std::io::Result<()> {
         let file = self.out.into_inner().map_err(|e| e.into_error())?;

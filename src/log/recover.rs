@@ -106,6 +106,7 @@ fn rewrite(bytes: &[u8], broken: &Path, out: LogFile) -> anyhow::Result<(Recover
     }
     let cut_off = !bytes.ends_with(mcap::MAGIC);
     let stopped = match end.error {
+        None if !cut_off => "nothing: the log was complete".into(),
         None => "the file ends without a footer".into(),
         // The writer fills a chunk's lengths in only when it closes it: a killed writer leaves
         // its last chunk open, and what it held since the last flush is lost.

@@ -31,7 +31,7 @@ pub struct Heatmap {
 }
 
 /// The colour of `v` on the piecewise-linear scale `stops` (clamped at its ends).
-pub fn colour(stops: &[(f64, RGBColor)], v: f64) -> RGBColor {
+fn colour(stops: &[(f64, RGBColor)], v: f64) -> RGBColor {
     let (first, last) = (stops[0], stops[stops.len() - 1]);
     if !(v > first.0) {
         return first.1;
@@ -171,12 +171,7 @@ pub fn margins_heatmap(margins: &[crate::experiment::margins::Margin]) -> Heatma
         .iter()
         .map(|r| {
             cols.iter()
-                .map(|c| {
-                    cell(r, c)
-                        .filter(|m| m.converges_anywhere)
-                        .and_then(|m| m.margin)
-                        .map(f64::log10)
-                })
+                .map(|c| cell(r, c).and_then(|m| m.margin).map(f64::log10))
                 .collect()
         })
         .collect();
@@ -184,14 +179,14 @@ pub fn margins_heatmap(margins: &[crate::experiment::margins::Margin]) -> Heatma
         .iter()
         .map(|r| {
             cols.iter()
-                .map(|c| match cell(r, c) {
-                    Some(m) if m.converges_anywhere => match m.margin {
-                        Some(x) if m.open_above => format!("≥{}×", crate::text::short(x)),
-                        Some(x) => format!("{}×", crate::text::short(x)),
-                        None => "—".into(),
+                // A margin exists exactly where some rate works (`converges_anywhere`).
+                .map(
+                    |c| match cell(r, c).and_then(|m| Some((m.margin?, m.open_above))) {
+                        Some((x, true)) => format!("≥{}×", crate::text::short(x)),
+                        Some((x, false)) => format!("{}×", crate::text::short(x)),
+                        None => "none".into(),
                     },
-                    _ => "none".into(),
-                })
+                )
                 .collect()
         })
         .collect();
@@ -209,7 +204,21 @@ pub fn margins_heatmap(margins: &[crate::experiment::margins::Margin]) -> Heatma
             (1.0, RGBColor(103, 169, 207)),
             (3.0, RGBColor(33, 102, 172)),
         ],
-        scale_label: "colour: the margin η_high / η (log scale); below 1 the scenario's own η does not work".into(),
-        mark_label: "grey with a cross: no rate of the grid (η 1e-5 … 100; lewis's f 1e-2 … 1e5) both avoids divergence and ends below ct".into(),
+        scale_label:
+            "colour: the margin η_high / η (log scale); below 1 the scenario's own η does not work"
+                .into(),
+        mark_label: {
+            // The grids `armlab margins` scans, from their one definition.
+            let o = crate::experiment::margins::MarginOptions::default();
+            let span = |g: &[f64]| {
+                let (lo, hi) = (g[0], g[g.len() - 1]);
+                format!("{lo:e} … {hi:e}")
+            };
+            format!(
+                "grey with a cross: no rate of the grid (η {}; lewis's f {}) both avoids divergence and ends below ct",
+                span(&o.grid),
+                span(&o.lewis_grid)
+            )
+        },
     }
 }

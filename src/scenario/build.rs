@@ -125,7 +125,8 @@ impl Scenario {
         }
     }
 
-    fn singularity(&self) -> Singularity {
+    /// The singularity handling of the Cartesian controllers and the joint-space reference.
+    pub fn singularity(&self) -> Singularity {
         Singularity {
             det_threshold: self.controller.singular_det,
             ..Singularity::default()

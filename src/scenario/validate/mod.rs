@@ -60,21 +60,17 @@ pub(super) fn validate(sc: &Scenario, file: &str) -> Result<()> {
 /// the path away from a singular J (sampled at up to 2000 instants), or q̇_d = J⁻¹Ẋ_d is lost.
 pub(super) fn joint_reference(sc: &Scenario, file: &str) -> Result<()> {
     let arm = sc.true_arm();
-    let q0 = VecN::<LINKS>::from(sc.arm.q0_rad);
-    let elbow = crate::arm::elbow_of(&q0);
-    let sing = crate::arm::Singularity {
-        det_threshold: sc.controller.singular_det,
-        ..Default::default()
-    };
+    // The very reference the baselines track.
+    let mut reference = crate::control::reference::JointReference::new(
+        &VecN::<LINKS>::from(sc.arm.q0_rad),
+        sc.singularity(),
+    );
     let traj = sc.trajectory();
     let t = &sc.timing;
     let samples = 2000.min(control_steps(sc).max(1));
-    let mut near = q0;
     for k in 0..=samples {
         let time = t.duration_s * k as f64 / samples as f64;
-        let d = traj.sample(time);
-        let m = arm.joint_motion((&d.x, &d.xd, &d.xdd), elbow, &near, &sing);
-        near = m.q;
+        let m = reference.sample(&arm, &traj.sample(time));
         if m.singular || m.clamped {
             return Err(err(
                 file,
