@@ -41,23 +41,27 @@ pub(super) struct LogWriter<const N: usize> {
     encoder: Encoder<N>,
 }
 
+/// How armlab writes every MCAP file; `role` names a writer other than a run's (`"recover "`).
+pub(super) fn write_options(role: &str) -> WriteOptions {
+    WriteOptions::new()
+        .compression(Some(Compression::Zstd))
+        // Level 1: on these logs (mostly float digits) it is both faster and smaller than
+        // zstd's default level 3.
+        .compression_level(1)
+        // Compress on this thread only: no extra threads, and the output does not depend on
+        // the machine's core count.
+        .compression_threads(0)
+        .library(format!(
+            "armlab/{} {role}{}",
+            env!("CARGO_PKG_VERSION"),
+            mcap::LIBRARY_IDENTIFIER
+        ))
+}
+
 impl<const N: usize> LogWriter<N> {
     /// Start the file: header, metadata, schemas and channels, and the `/scene` message.
     pub(super) fn new(out: LogFile, setup: &Setup<N>) -> anyhow::Result<Self> {
-        let options = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            // Level 1: on these logs (mostly float digits) it is both faster and smaller than
-            // zstd's default level 3.
-            .compression_level(1)
-            // Compress on this thread only: no extra threads, and the output does not depend on
-            // the machine's core count.
-            .compression_threads(0)
-            .library(format!(
-                "armlab/{} {}",
-                env!("CARGO_PKG_VERSION"),
-                mcap::LIBRARY_IDENTIFIER
-            ));
-        let mut mcap = options.create(out)?;
+        let mut mcap = write_options("").create(out)?;
         // Metadata first: each one closes the open chunk, and here there is none yet.
         for m in &setup.metadata {
             mcap.write_metadata(m)?;

@@ -5,7 +5,6 @@ use super::file::LogFile;
 use super::scan::{Mode, ScanError, scan};
 use anyhow::{Context, bail};
 use mcap::records::{MessageHeader, Metadata, Record};
-use mcap::{Compression, WriteOptions};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -57,16 +56,7 @@ pub fn recover(broken: &Path, fixed: &Path) -> anyhow::Result<Recovery> {
 
 /// Copy the readable records into a new writer, then finalise it.
 fn rewrite(bytes: &[u8], broken: &Path, out: LogFile) -> anyhow::Result<(Recovery, LogFile)> {
-    let mut w = WriteOptions::new()
-        .compression(Some(Compression::Zstd))
-        .compression_level(1)
-        .compression_threads(0)
-        .library(format!(
-            "armlab/{} recover {}",
-            env!("CARGO_PKG_VERSION"),
-            mcap::LIBRARY_IDENTIFIER
-        ))
-        .create(out)?;
+    let mut w = super::encode::write_options("recover ").create(out)?;
     let mut schemas: BTreeMap<u16, SchemaRec> = BTreeMap::new();
     let mut channel_ids: BTreeMap<u16, u16> = BTreeMap::new();
     let (mut messages, mut metadata) = (0u64, 0usize);
