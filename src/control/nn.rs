@@ -213,6 +213,13 @@ impl Mlp {
     /// The momentum update of eq. (24), as gradient descent on I:
     /// Δw(t) = −η ∂I/∂w + α Δw(t−1), w ← w + Δw(t).
     pub fn update(&mut self, eta: f64, alpha: f64) {
+        self.update_with_leakage(eta, alpha, 0.0)
+    }
+
+    /// The momentum update with leakage λ ≥ 0 toward zero:
+    /// Δw(t) = −η (∂I/∂w + λ w) + α Δw(t−1), w ← w + Δw(t). With λ = 0 it is [`Mlp::update`]
+    /// exactly (g + 0·w = g for finite w).
+    pub fn update_with_leakage(&mut self, eta: f64, alpha: f64, leak: f64) {
         // Σ|w| comes along almost for free: four partial sums let the loop vectorise, and NaN or
         // ∞ propagates through them.
         let mut l1 = [0.0; 4];
@@ -221,7 +228,7 @@ impl Mlp {
         let mut gs = self.grad.chunks_exact(4);
         for ((w, d), g) in (&mut ws).zip(&mut ds).zip(&mut gs) {
             for k in 0..4 {
-                d[k] = -eta * g[k] + alpha * d[k];
+                d[k] = -eta * (g[k] + leak * w[k]) + alpha * d[k];
                 w[k] += d[k];
                 l1[k] += w[k].abs();
             }
@@ -232,26 +239,11 @@ impl Mlp {
             .zip(ds.into_remainder())
             .zip(gs.remainder());
         for ((w, d), g) in tail {
-            *d = -eta * g + alpha * *d;
+            *d = -eta * (g + leak * *w) + alpha * *d;
             *w += *d;
             l1[0] += w.abs();
         }
         self.weight_l1 = l1.iter().sum();
-    }
-
-    /// The momentum update with leakage λ ≥ 0 toward zero:
-    /// Δw(t) = −η (∂I/∂w + λ w) + α Δw(t−1), w ← w + Δw(t). λ = 0 is exactly [`Mlp::update`].
-    pub fn update_with_leakage(&mut self, eta: f64, alpha: f64, leak: f64) {
-        if leak == 0.0 {
-            return self.update(eta, alpha);
-        }
-        let mut l1 = 0.0;
-        for ((w, d), g) in self.weights.iter_mut().zip(&mut self.delta).zip(&self.grad) {
-            *d = -eta * (g + leak * *w) + alpha * *d;
-            *w += *d;
-            l1 += w.abs();
-        }
-        self.weight_l1 = l1;
     }
 
     /// ‖∂I/∂w‖², over every weight and bias, from the last `backward`.
