@@ -19,11 +19,62 @@ fn small() -> (Vec<armlab::scenario::Scenario>, MarginOptions) {
     (vec![sc], opts)
 }
 
+/// Whether scheme `s` at rate `eta` works on `sc`, from runs of its own (not the scan's): it does
+/// not diverge and ends below ct's late error; with that late error.
+fn works_alone(sc: &armlab::scenario::Scenario, s: Scheme, eta: f64) -> (bool, f64) {
+    use armlab::experiment::{Case, summarize_many};
+    let mut at = sc.clone();
+    at.set_learning_rate(s, eta);
+    let cases = [
+        Case {
+            scenario: sc,
+            scheme: Scheme::Ct,
+        },
+        Case {
+            scenario: &at,
+            scheme: s,
+        },
+    ];
+    let r = summarize_many(&cases, Parallel::default()).unwrap();
+    let (ct, x) = (r[0].as_ref().unwrap(), r[1].as_ref().unwrap());
+    (
+        !x.diverged && x.rms_error_late_m < ct.rms_error_late_m,
+        x.rms_error_late_m,
+    )
+}
+
 #[test]
 fn the_refined_edge_works_and_the_next_probe_above_it_fails_within_the_refinement_factor() {
     let (sc, opts) = small();
     let m = margins(&sc, &[Scheme::U, Scheme::Xd], &opts, Parallel::default()).unwrap();
     for r in &m {
+        // The scan's verdicts at its edges are those of independent runs: the edge works, the
+        // probe above it does not, and the best rate's error is what a run at it gives.
+        let hi = r.eta_high.unwrap();
+        assert!(
+            works_alone(&sc[0], r.scheme, hi).0,
+            "{:?}: a run at the edge {hi} fails",
+            r.scheme
+        );
+        let (ok, late) = works_alone(&sc[0], r.scheme, r.eta_best.unwrap());
+        assert!(
+            ok && late == r.rms_error_late_best_m.unwrap(),
+            "{:?}: best {late}",
+            r.scheme
+        );
+        if let Some(p) = r
+            .probes
+            .iter()
+            .filter(|p| p.eta > hi)
+            .min_by(|a, b| a.eta.total_cmp(&b.eta))
+        {
+            assert!(
+                !works_alone(&sc[0], r.scheme, p.eta).0,
+                "{:?}: a run above the edge, at {}, works",
+                r.scheme,
+                p.eta
+            );
+        }
         assert!(r.converges_anywhere, "{:?} converges nowhere", r.scheme);
         let hi = r.eta_high.unwrap();
         let at = |eta: f64| r.probes.iter().find(|p| p.eta == eta).unwrap();
