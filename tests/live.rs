@@ -91,11 +91,7 @@ impl Live {
 
     /// Ctrl-C, then the exit code and the rest of stderr.
     fn interrupt(mut self) -> (Option<i32>, Vec<String>) {
-        let ok = Command::new("kill")
-            .args(["-INT", &self.child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(ok.success());
+        common::signal(self.child.id(), "INT");
         let status = self.child.wait().unwrap();
         self.seen.extend(self.stderr.try_iter());
         (status.code(), self.seen)

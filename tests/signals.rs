@@ -44,12 +44,7 @@ fn partials(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn signal(child: &Child, sig: &str) {
-    let ok = Command::new("kill")
-        .args([&format!("-{sig}"), &child.id().to_string()])
-        .status()
-        .unwrap()
-        .success();
-    assert!(ok, "kill -{sig} failed");
+    common::signal(child.id(), sig)
 }
 
 /// Every `.mcap` in `dir` is a finalised log whose last event says it was interrupted (or, for

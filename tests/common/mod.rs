@@ -87,3 +87,14 @@ pub fn error_at(rec: &Recorder<LINKS>, t: f64) -> f64 {
         .unwrap()
         .e_norm
 }
+
+/// Send signal `sig` (`INT`, `TERM`, `KILL`, …) to process `pid` with the system's `kill`, as a
+/// user or a scheduler would.
+pub fn signal(pid: u32, sig: &str) {
+    let ok = Command::new("kill")
+        .args([&format!("-{sig}"), &pid.to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill -{sig} {pid} failed");
+}
