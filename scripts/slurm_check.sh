@@ -464,7 +464,8 @@ SOUT=$TMP/out/slow
 mkdir -p "$SOUT"
 # --batch 2: a shard's 4 cases run as two rapier worlds of two, one after the other, so there is a
 # moment when the first two logs are finished and the next two are being written.
-make_job_script "$TMP/jobs/slow.sh" "$SLOW_SWEEP" "$SOUT" --mcap --batch 2
+SLOW_BATCH=2
+make_job_script "$TMP/jobs/slow.sh" "$SLOW_SWEEP" "$SOUT" --mcap --batch "$SLOW_BATCH"
 SJOB=$(submit slow "$TMP/jobs/slow.sh") || die "4-cancel: sbatch failed"
 [[ $SJOB =~ ^[0-9]+$ ]] || die "4-cancel: sbatch gave no job id ('$SJOB')"
 JOBS+=("$SJOB")
@@ -484,7 +485,9 @@ for ((i = 0; i < JOB_WAIT_S * 5; i++)); do
       scancel "${SJOB}_$task" || die "4-cancel: scancel ${SJOB}_$task failed"
       A=$task
       log "cancelled task ${SJOB}_$A while it was simulating (no sweep.json, no .mcap yet)"
-    elif [[ -z $B && $task != "$A" ]] && compgen -G "$d/*.mcap" >/dev/null &&
+    # The first world's logs all finished (not merely one of them: its other case may be in its
+    # last moments), and the second world's being written.
+    elif [[ -z $B && $task != "$A" ]] && (($(compgen -G "$d/*.mcap" | wc -l) >= SLOW_BATCH)) &&
       compgen -G "$d/*.mcap.partial" >/dev/null; then
       B_PARTIAL=$(ls "$d"/*.mcap.partial | sort | head -n 1) # a log being written
       B_MCAP=${B_PARTIAL%.partial}
