@@ -310,10 +310,8 @@ fn message_cases() -> Vec<Case> {
                 "u",
             ],
             2,
-            &[
-                "--with {dir}/frag.toml: controller.nn.eta.u=-1.0",
-                "controller.nn.eta.u",
-            ],
+            // The fragment's own file, line and column (it is merged whole, as a base is).
+            &["{dir}/frag.toml:3:1: key `controller.nn.eta.u`"],
         )
         .with("suite/a.toml", PAPER_TOML)
         .with(

@@ -149,3 +149,23 @@ fn robustness_matrix_every_scheme_beats_ct_on_the_smooth_effects() {
     let headline = robustness_headline(rows.iter().map(|r| (r.effect.as_str(), r.runs.as_slice())));
     assert!(headline.agrees(), "{}", headline.text);
 }
+
+#[test]
+fn a_three_link_fragment_on_the_two_link_suite_is_told_which_suite_to_use() {
+    let with = armlab::scenario::load::overrides_from(std::path::Path::new(
+        "scenarios/three_link.toml",
+    ))
+    .unwrap();
+    let msg = armlab::experiment::robustness::load_suite(
+        std::path::Path::new("scenarios/robustness"),
+        &with,
+        &armlab::registry::Registry::builtin(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(msg.contains("one per link"), "{msg}");
+    assert!(
+        msg.contains("try --dir scenarios/robustness_three_link"),
+        "{msg}"
+    );
+}

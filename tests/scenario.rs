@@ -543,3 +543,95 @@ fn the_readmes_example_scenario_validates_and_runs_every_controller() {
         assert!(common::by_scheme(&rows, s).rms_error_late_m < ct, "{s}");
     }
 }
+
+#[test]
+fn a_with_fragment_is_applied_as_a_whole_table_as_a_base_is() {
+    // Issue 28: the keys of a `--with` fragment were applied one by one in alphabetical order,
+    // so `center_m` came before `kind = "circle"`, which then cleared it: "missing field
+    // `center_m`", blamed on paper.toml. The fragment now merges whole, as a derived file does.
+    let dir = common::tmp_dir("with-fragment");
+    std::fs::write(dir.join("a.toml"), PAPER_TOML).unwrap();
+    let frag = dir.join("circle.toml");
+    std::fs::write(
+        &frag,
+        "base = \"ignored.toml\"\nname = \"ignored\"\n\n[trajectory]\nkind = \"circle\"\ncenter_m = [1.0, 0.5]\nradius_m = 0.3\nperiod_s = 4.0\n",
+    )
+    .unwrap();
+    let o = armlab::scenario::load::overrides_from(&frag).unwrap();
+    let sc = common::reg().load(&dir.join("a.toml"), &o).unwrap();
+    assert!(matches!(sc.trajectory, TrajectoryFile::Circle(_)));
+    // The same keys as a base give the same scenario (but for its name).
+    std::fs::write(
+        dir.join("derived.toml"),
+        "base = \"a.toml\"\n[trajectory]\nkind = \"circle\"\ncenter_m = [1.0, 0.5]\nradius_m = 0.3\nperiod_s = 4.0\n",
+    )
+    .unwrap();
+    let via_base = common::reg().load(&dir.join("derived.toml"), &[]).unwrap();
+    assert_eq!(sc.trajectory, via_base.trajectory);
+    assert_eq!(sc.name, "paper", "the fragment's name is not applied");
+    // A --set after it still applies over it.
+    let mut more = o.clone();
+    more.push("trajectory.radius_m=0.2".into());
+    let sc = common::reg().load(&dir.join("a.toml"), &more).unwrap();
+    let TrajectoryFile::Circle(c) = &sc.trajectory else {
+        panic!("a circle")
+    };
+    assert_eq!(c.radius_m, 0.2);
+    // An error in the fragment names the fragment, its line and column, not the scenario.
+    std::fs::write(
+        &frag,
+        "[trajectory]\nkind = \"circle\"\ncenter_m = [1.0, 0.5]\nradius_m = -0.3\nperiod_s = 4.0\n",
+    )
+    .unwrap();
+    let o = armlab::scenario::load::overrides_from(&frag).unwrap();
+    let msg = common::reg()
+        .load(&dir.join("a.toml"), &o)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.starts_with(&format!("{}:4:1: key `trajectory.radius_m`", frag.display())),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_long_set_value_is_clipped_in_the_message() {
+    // Issue 28: 100 000 values of `arm.q0_rad` made a 500 kB message that repeated them all.
+    let values = vec!["0.1"; 100_000].join(",");
+    let msg = refuse(PAPER_TOML, &[&format!("arm.q0_rad=[{values}]")]);
+    assert!(msg.len() < 600, "{} bytes: {}", msg.len(), &msg[..300]);
+    assert!(msg.contains("key `arm.q0_rad`") && msg.contains("more characters"), "{msg}");
+}
+
+#[test]
+fn a_bad_kd_is_named_as_kd() {
+    // Issue 28: `controller.kd = [-20, 20]` was reported as `controller.kp[0]`.
+    let msg = refuse(PAPER_TOML, &["controller.kd=[-20, 20]"]);
+    assert!(msg.contains("key `controller.kd[0]`"), "{msg}");
+    let msg = refuse(PAPER_TOML, &["controller.kp=[100, 0]"]);
+    assert!(msg.contains("key `controller.kp[1]`"), "{msg}");
+}
+
+#[test]
+fn an_error_inside_an_event_or_the_trajectory_names_the_key_and_its_line() {
+    // Issue 28: `mass_kg = "heavy"` on line 17 was reported as `events[0]` at the table's
+    // header. Both kind-tagged tables now name the key and point at its line.
+    let text = format!(
+        "{PAPER_TOML}\n[[events]]\nkind = \"attach_payload\"\nt_s = 1.0\nmass_kg = \"heavy\"\n"
+    );
+    let line = text.lines().position(|l| l.starts_with("mass_kg")).unwrap() + 1;
+    let msg = refuse(&text, &[]);
+    assert!(
+        msg.starts_with(&format!("bad.toml:{line}:1: key `events[0].mass_kg`: invalid type")),
+        "{msg}"
+    );
+    let msg = refuse(PAPER_TOML, &["trajectory.kind=\"circle\"", "trajectory.center_m=[1.0, 0.5]", "trajectory.radius_m=\"big\"", "trajectory.period_s=4.0"]);
+    assert!(msg.contains("key `trajectory.radius_m`: invalid type"), "{msg}");
+    // A missing key is named as serde names it; a typo gets a "did you mean".
+    let msg = refuse(PAPER_TOML, &["timing.durration_s=1.0"]);
+    assert!(msg.contains("(did you mean `duration_s`?)"), "{msg}");
+    let msg = refuse(PAPER_TOML, &["trajectory.kind=\"cirle\""]);
+    assert!(msg.contains("(did you mean `circle`?)"), "{msg}");
+    let msg = refuse(PAPER_TOML, &["controller.scheme=\"xdd\""]);
+    assert!(msg.contains("(did you mean `xd`?)"), "{msg}");
+}

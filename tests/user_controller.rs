@@ -390,3 +390,96 @@ fn a_sweep_sets_a_user_controllers_rate_and_reproduce_draws_its_figure() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `ct` whose command carries a NaN or an infinity in one of U, F or v from t = `at_s` on (its
+/// torque stays finite): a user's controller whose learning blew up in a part the runner did not
+/// look at.
+struct PoisonedPart {
+    ct: MyCt,
+    part: usize,
+    at_s: f64,
+}
+
+impl Controller<2> for PoisonedPart {
+    fn control(&mut self, s: &Sensed<2>, d: &Desired<2>) -> Command<2> {
+        let mut c = self.ct.control(s, d);
+        if s.t_s >= self.at_s {
+            let bad = VecN::<2>::new(f64::NAN, f64::INFINITY);
+            match self.part {
+                0 => c.u = bad,
+                1 => c.f = bad,
+                _ => c.v = bad,
+            }
+        }
+        c
+    }
+}
+
+#[test]
+fn a_non_finite_u_f_or_v_diverges_the_run_as_a_non_finite_torque_does() {
+    // Issue 28: a Python controller's `v: [nan, nan]` was logged as NaN with `diverged = false`
+    // and `rms_v = None`. The runner now checks every part of every controller's command.
+    let mut sc = Scenario::paper();
+    sc.timing.duration_s = 1.0;
+    for part in 0..3 {
+        let spec = ControllerSpec::new("poisoned", "ct with a NaN part", move |sc| {
+            Ok(Box::new(PoisonedPart {
+                ct: MyCt::new(sc),
+                part,
+                at_s: 0.5,
+            }))
+        });
+        let mut rec = armlab::sim::Recorder::<2>::default();
+        let out = armlab::experiment::run_scenario::<2>(&sc, &spec, &mut [&mut rec], None).unwrap();
+        assert!(out.summary.diverged, "part {part}");
+        assert_eq!(
+            out.divergence,
+            Some(armlab::sim::Divergence::NonFiniteCommand),
+            "part {part}"
+        );
+        // It stopped at the first poisoned instant, t = 0.5 s, and its summary stays finite.
+        assert_eq!(rec.records.last().unwrap().t_s, 0.5);
+        assert!(out.summary.rms_v.is_finite(), "part {part}");
+    }
+}
+
+/// A controller with a bug: it panics at t = 0.3 s.
+struct Panicky(MyCt);
+
+impl Controller<2> for Panicky {
+    fn control(&mut self, s: &Sensed<2>, d: &Desired<2>) -> Command<2> {
+        assert!(s.t_s < 0.3, "the user's bug at t = {}", s.t_s);
+        self.0.control(s, d)
+    }
+}
+
+#[test]
+fn a_panic_in_one_case_fails_the_call_with_its_message_on_every_path() {
+    // Issue 28: a panic on a worker must become an error for the caller, batched or not, and
+    // never leave it waiting; the pool survives it for the next call.
+    let mut sc = Scenario::paper();
+    sc.timing.duration_s = 1.0;
+    let reg = Registry::builtin()
+        .with(ControllerSpec::new("panicky", "panics at 0.3 s", |sc| {
+            Ok(Box::new(Panicky(MyCt::new(sc))))
+        }))
+        .unwrap();
+    let picked = reg.pick(&["ct".into(), "panicky".into(), "u".into()]).unwrap();
+    let cases = armlab::experiment::every_controller(&sc, &picked);
+    for batch in [1, 0] {
+        let par = Parallel {
+            batch,
+            ..Parallel::default()
+        };
+        let err = armlab::experiment::summaries_with::<2, (), _>(&cases, par, |_| Ok(()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("a worker thread panicked") && err.contains("the user's bug at t = 0.3"),
+            "batch {batch}: {err}"
+        );
+    }
+    // The same pool runs the next call as if nothing had happened.
+    let ok = compare(&sc, &reg.pick(&["ct".into()]).unwrap()).unwrap();
+    assert!(!ok[0].diverged);
+}

@@ -15,7 +15,7 @@
 //! [`crate::plant::batch`]); results therefore do not depend on B, on the thread count or on
 //! which cases happened to share a world.
 
-use super::{Case, CaseResult, CaseSinks, Parallel};
+use super::{Case, CaseResult, CaseSinks, Panics, Parallel};
 use crate::control::Controller;
 use crate::plant::{ArmId, RapierBatch, WorldKey};
 use crate::sim::{Outcome, Runner, Step};
@@ -98,6 +98,7 @@ pub(super) fn run_batched<const N: usize, S, F>(
     par: Parallel<'_>,
     batch: usize,
     make: &F,
+    panics: &Panics,
 ) -> Vec<CaseResult<S>>
 where
     S: CaseSinks<N>,
@@ -127,7 +128,9 @@ where
         .map(|j| {
             let mut out = Vec::new();
             for g in &groups {
-                lane::<N, S, F>(cases, g, j, par, make, &mut out);
+                // A panic in a world loses the cases in it (the call fails) and stops the
+                // others at their next control instant.
+                panics.catch(|| lane::<N, S, F>(cases, g, j, par, panics, make, &mut out));
             }
             out
         })
@@ -177,13 +180,14 @@ fn lane<const N: usize, S, F>(
     g: &Group,
     worker: usize,
     par: Parallel<'_>,
+    panics: &Panics,
     make: &F,
     out: &mut Vec<(usize, CaseResult<S>)>,
 ) where
     S: CaseSinks<N>,
     F: Fn(usize) -> anyhow::Result<S>,
 {
-    let stopped = || par.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let stopped = || par.stop.is_some_and(|s| s.load(Ordering::Relaxed)) || panics.seen();
     let mut done = |i: usize, r: anyhow::Result<(Outcome, S)>| {
         out.push((i, Some(r)));
         if let Some(p) = par.progress {

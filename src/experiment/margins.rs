@@ -243,6 +243,10 @@ pub fn margins(
             c.name()
         )));
     }
+    // A spec made without the registry is held to the registry's rule on its range.
+    for r in controllers.iter().filter_map(|c| c.rate().map(|r| (c, r))) {
+        r.1.check(r.0.name()).map_err(Error::Input)?;
+    }
     let ct = ct::ct();
     let ct_cases: Vec<Case> = scenarios.iter().map(|sc| Case::new(sc, &ct)).collect();
     let ct_late: Vec<f64> = summarize_many(&ct_cases, par)?

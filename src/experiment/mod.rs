@@ -224,10 +224,12 @@ where
 {
     cases.iter().try_for_each(|c| same_links::<N>(c.scenario))?;
     check_cases(cases)?;
+    let panics = Panics::default();
     let one = |i: usize| -> CaseResult<S> {
         if par
             .stop
             .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+            || panics.seen()
         {
             return None;
         }
@@ -254,22 +256,80 @@ where
         Some(result)
     };
     let batch = par.batch_size();
-    let all = || {
+    let all = || -> Vec<CaseResult<S>> {
         if batch == 1 {
-            (0..cases.len()).into_par_iter().map(one).collect()
+            (0..cases.len())
+                .into_par_iter()
+                .map(|i| panics.catch(|| one(i)).flatten())
+                .collect()
         } else {
-            batch::run_batched(cases, par, batch, &make)
+            batch::run_batched(cases, par, batch, &make, &panics)
         }
     };
-    if par.threads == 0 {
-        return Ok(all());
+    let results = if par.threads == 0 {
+        all()
+    } else {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(par.threads)
+            .spawn_handler(spawn_with_headroom)
+            .build()
+            .map_err(|e| {
+                Error::input(format!("cannot start {} worker threads: {e}", par.threads))
+            })?;
+        pool.install(all)
+    };
+    panics.into_result()?;
+    Ok(results)
+}
+
+/// The first panic of a call's worker threads, kept as an error for the caller: a panic inside
+/// one case (a bug, in armlab or in a user's controller) fails the call, stops the cases not
+/// yet started and, in a batched world, those sharing the world, but never tears down the
+/// thread pool nor leaves the caller waiting.
+#[derive(Default)]
+pub(crate) struct Panics {
+    first: std::sync::Mutex<Option<String>>,
+    seen: AtomicBool,
+}
+
+impl Panics {
+    /// `f()`, or `None` after keeping its panic's message.
+    pub(crate) fn catch<T>(&self, f: impl FnOnce() -> T) -> Option<T> {
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+            Ok(v) => Some(v),
+            Err(payload) => {
+                let msg = panic_message(payload.as_ref());
+                let mut first = self.first.lock().unwrap_or_else(|p| p.into_inner());
+                first.get_or_insert(msg);
+                self.seen.store(true, std::sync::atomic::Ordering::SeqCst);
+                None
+            }
+        }
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(par.threads)
-        .spawn_handler(spawn_with_headroom)
-        .build()
-        .map_err(|e| Error::input(format!("cannot start {} worker threads: {e}", par.threads)))?;
-    Ok(pool.install(all))
+
+    /// True once a worker has panicked.
+    pub(crate) fn seen(&self) -> bool {
+        self.seen.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// The first panic as an error, if there was one.
+    fn into_result(self) -> Result<()> {
+        match self.first.into_inner().unwrap_or_else(|p| p.into_inner()) {
+            Some(msg) => Err(Error::Run(anyhow::anyhow!(
+                "a worker thread panicked: {msg} (a bug: please report it with the scenario)"
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The message a panic was raised with (a `&str` or a `String`; anything else is unnamed).
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic without a message".into())
 }
 
 /// Address space that must be free before a worker thread is started: its stack (2 MB by

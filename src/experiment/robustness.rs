@@ -75,5 +75,29 @@ pub fn load_suite(dir: &Path, overrides: &[String], registry: &Registry) -> Resu
             dir.display()
         )));
     }
-    files.iter().map(|f| registry.load(f, overrides)).collect()
+    files
+        .iter()
+        .map(|f| registry.load(f, overrides))
+        .collect::<Result<_>>()
+        .map_err(|e| match e {
+            Error::Input(m) if !overrides.is_empty() && m.contains("one per link") => {
+                Error::Input(format!("{m}{}", links_hint(dir)))
+            }
+            other => other,
+        })
+}
+
+/// The hint for a suite whose files meet overrides (a `--with` fragment, `--set`s) for another
+/// number of links: which suite is for which arm.
+fn links_hint(dir: &Path) -> String {
+    let two = dir.ends_with("robustness");
+    let other = if two {
+        "robustness_three_link"
+    } else {
+        "robustness"
+    };
+    format!(
+        " (the overrides are for an arm of another number of links than this suite's files;          the shipped suites are scenarios/robustness for two links and          scenarios/robustness_three_link for three: try --dir {})",
+        dir.with_file_name(other).display()
+    )
 }

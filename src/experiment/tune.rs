@@ -68,8 +68,13 @@ pub struct Choice {
     /// does, and this is the one with the largest smallest margin instead.
     pub feasible: bool,
     /// True when not even that works in every scenario (its smallest margin is 0): the fragment
-    /// then keeps the base's rate rather than write one that fails somewhere.
+    /// then keeps the base's rate rather than write one that fails somewhere, and `eta`,
+    /// `objective`, `min_margin` and `tightest` are the base's rate and its results.
     pub kept_base: bool,
+    /// When the base's rate is kept, the grid's best rate, which failed somewhere; `None` when
+    /// no rate of the grid works on any scenario of the suite (nothing to name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid_best: Option<f64>,
     /// Scenarios left out of the choice because no η of the grid works there at all (a joint
     /// limit, say): no rate can be tuned for them, and they would decide every objective alike.
     pub excluded: Vec<String>,
@@ -80,6 +85,9 @@ impl Choice {
     pub fn shortfall(&self) -> Option<&'static str> {
         match (self.feasible, self.kept_base) {
             (true, _) => None,
+            (false, true) if self.grid_best.is_none() => {
+                Some("NO rate of the grid works on any scenario: the base's rate is kept")
+            }
             (false, true) => Some("NO rate works in every scenario: the base's rate is kept"),
             (false, false) => Some("NO rate keeps the margin: the one with the widest is used"),
         }
@@ -204,6 +212,26 @@ pub fn tune(
                     false,
                 ),
             };
+            let kept_base = !ok && !(r.1 > 0.0);
+            if kept_base {
+                // Report the rate that is kept, with its own results, not the grid's best
+                // (which, when nothing converges anywhere, is merely the top of the grid).
+                let all: Vec<&Margin> = margins.iter().filter(|m| m.controller == s).collect();
+                let at_base = if mine.is_empty() { &all } else { &mine };
+                let (objective_at, mm, tight) = at_base_rate(at_base, objective);
+                return Choice {
+                    controller: s,
+                    by: objective,
+                    eta: all.first().map_or(r.3, |m| m.eta_own),
+                    objective: objective_at,
+                    min_margin: mm,
+                    tightest: tight,
+                    feasible: false,
+                    kept_base,
+                    grid_best: (!mine.is_empty()).then_some(r.3),
+                    excluded,
+                };
+            }
             Choice {
                 controller: s,
                 by: objective,
@@ -212,11 +240,31 @@ pub fn tune(
                 min_margin: r.1,
                 tightest: r.2,
                 feasible: ok,
-                kept_base: !ok && !(r.1 > 0.0),
+                kept_base,
+                grid_best: None,
                 excluded,
             }
         })
         .collect()
+}
+
+/// The objective, the smallest margin and its scenario at each scenario's own rate (the run
+/// margins makes at it, for the regret), over `margins`.
+fn at_base_rate(margins: &[&Margin], objective: Objective) -> (f64, f64, String) {
+    let mut v: Vec<f64> = margins
+        .iter()
+        .map(|m| match objective {
+            Objective::Regret => m.regret,
+            _ => m.rms_error_late_own_m.map(|e| e / m.ct_rms_error_late_m),
+        })
+        .map(|x| x.filter(|x| !x.is_nan()).unwrap_or(f64::INFINITY))
+        .collect();
+    let (mm, tight) = margins
+        .iter()
+        .map(|m| (m.margin.unwrap_or(0.0), m.scenario.clone()))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .unwrap_or((0.0, String::new()));
+    (aggregate(&mut v, objective), mm, tight)
 }
 
 /// The scenario keys that set a controller's learning rate to `rate` on `sc`, as (table, key,
@@ -438,6 +486,31 @@ pub(crate) mod tests {
         assert_eq!(k.min_margin, 0.0);
         assert!(!k.feasible && k.kept_base);
         assert!(k.shortfall().unwrap().contains("base's rate is kept"));
+        // The rate reported is the one kept, the base's (0.1 in `scan`), and the grid's best
+        // (which fails somewhere) is named beside it.
+        assert_eq!(k.eta, 0.1);
+        assert!(k.grid_best.is_some());
+    }
+
+    #[test]
+    fn when_every_run_diverges_the_base_rate_is_reported_not_the_top_of_the_grid() {
+        // Issue 28: with nothing converging anywhere, tune reported `kept_base` with η = the
+        // top of the grid (100 000 for a user's rate) and "best of the grid: 100".
+        let all_diverge: Vec<Margin> = ["a", "b"]
+            .iter()
+            .map(|n| scan(n, &[(0.1, INF, false), (0.2, INF, false), (0.4, INF, false), (0.8, INF, false)]))
+            .collect();
+        for objective in [Objective::Worst, Objective::Median, Objective::Regret] {
+            let c = &tune(&all_diverge, &opts(), objective, 2.0)[0];
+            assert!(c.kept_base && !c.feasible);
+            assert_eq!(c.eta, 0.1, "the base's own rate, not 0.8");
+            assert_eq!(c.grid_best, None);
+            assert_eq!(c.objective, INF);
+            assert!(c.shortfall().unwrap().contains("NO rate of the grid works on any scenario"));
+            let table = crate::output::markdown::tune_table(std::slice::from_ref(c));
+            assert!(table.contains("base's 0.1 (no rate of the grid works anywhere)"), "{table}");
+            assert!(!table.contains("best of the grid"), "{table}");
+        }
     }
 
     #[test]

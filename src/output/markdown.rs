@@ -254,7 +254,10 @@ pub fn tune_table(c: &[crate::experiment::tune::Choice]) -> String {
             // The best rate of the grid; when even it fails somewhere, the fragment keeps the
             // base's rate instead, and the table says so in both columns.
             if x.kept_base {
-                format!("base's (best of the grid: {})", x.eta)
+                match x.grid_best {
+                    Some(g) => format!("base's {} (best of the grid: {g})", x.eta),
+                    None => format!("base's {} (no rate of the grid works anywhere)", x.eta),
+                }
             } else {
                 x.eta.to_string()
             },

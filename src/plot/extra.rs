@@ -286,19 +286,43 @@ pub(super) fn arm_along_path<const N: usize>(r: &Runs<'_, N>) -> Option<Drawn> {
     })
 }
 
+/// The sides an [`arm_pose_rgb`] picture may have, in pixels: from a thumbnail to 4096 (48 MiB
+/// of RGB), so that no size asked for can exhaust memory.
+pub const PICTURE_SIDE_PX: std::ops::RangeInclusive<u32> = 16..=4096;
+
+/// Points of the desired path an [`arm_pose_rgb`] picture samples, at most (it draws 4000).
+const PATH_SAMPLES: usize = 16_000;
+
 /// The true arm at joint angles `q` over the whole desired path, with X_d(t) marked: the arm
 /// panel of the `extra_arm` figure at one instant, as an RGB image of `size` (width, height)
-/// pixels, row by row (what a Gymnasium environment's `render()` returns).
+/// pixels, row by row (what a Gymnasium environment's `render()` returns). A side outside
+/// [`PICTURE_SIDE_PX`] or a time or angle that is not finite is bad input.
 pub fn arm_pose_rgb<const N: usize>(
     sc: &crate::scenario::Scenario,
     q: &crate::arm::VecN<N>,
     t_s: f64,
     size: (u32, u32),
 ) -> anyhow::Result<Vec<u8>> {
+    let (lo, hi) = (PICTURE_SIDE_PX.start(), PICTURE_SIDE_PX.end());
+    if !PICTURE_SIDE_PX.contains(&size.0) || !PICTURE_SIDE_PX.contains(&size.1) {
+        return Err(crate::Error::input(format!(
+            "picture size: expected a width and height of {lo} to {hi} pixels, got {} × {}",
+            size.0, size.1
+        ))
+        .into());
+    }
+    if !t_s.is_finite() || !q.iter().all(|x| x.is_finite()) {
+        return Err(crate::Error::input(format!(
+            "picture: expected a finite time and joint angles, got t = {t_s}, q = {:?}",
+            q.as_slice()
+        ))
+        .into());
+    }
     let arm = sc.true_arm::<N>();
     let traj = sc.trajectory::<N>();
-    let (duration, dt) = (sc.timing.duration_s, sc.timing.control_period_s);
-    let n = (duration / dt).round().max(1.0) as usize;
+    let duration = sc.timing.duration_s;
+    let n = ((duration / sc.timing.control_period_s).round().max(1.0) as usize).min(PATH_SAMPLES);
+    let dt = duration / n as f64;
     let path: Vec<(f64, f64)> = (0..=n).map(|k| xy(&traj.sample(k as f64 * dt).x)).collect();
     let mut p = Panel::plane("");
     p.legend = SeriesLabelPosition::UpperLeft;
@@ -336,4 +360,25 @@ pub fn arm_pose_rgb<const N: usize>(
     p.y_range = Some(y);
     chart.panels.push(p);
     super::draw::render_rgb(&chart)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_picture_of_any_asked_size_is_drawn_or_refused_never_allocated_blindly() {
+        // Issue 28: `draw_arm(sc, q, t, 200000, 200000)` aborted Python, asking for 120 GB.
+        let sc = crate::scenario::Scenario::paper();
+        let q = crate::arm::VecN::<2>::new(0.3, 1.0);
+        let rgb = arm_pose_rgb(&sc, &q, 1.0, (64, 48)).unwrap();
+        assert_eq!(rgb.len(), 64 * 48 * 3);
+        for size in [(200_000, 200_000), (0, 640), (640, 5000), (15, 15)] {
+            let e = arm_pose_rgb(&sc, &q, 1.0, size).unwrap_err();
+            let e = e.downcast::<crate::Error>().expect("bad input");
+            assert!(e.to_string().contains("picture size"), "{e}");
+        }
+        let e = arm_pose_rgb(&sc, &q, f64::NAN, (64, 64)).unwrap_err();
+        assert!(e.to_string().contains("finite"), "{e}");
+    }
 }

@@ -98,6 +98,9 @@ impl Registry {
                 self.names().join(", ")
             )));
         }
+        if let Some(r) = spec.rate() {
+            r.check(name).map_err(Error::Input)?;
+        }
         if spec.rate().is_some() && spec.table().is_none() {
             return Err(Error::input(format!(
                 "controller `{name}`: a learning rate needs the controller's own table to set it in"
@@ -131,8 +134,9 @@ impl Registry {
     pub fn find(&self, name: &str) -> Result<&Arc<ControllerSpec>> {
         self.get(name).ok_or_else(|| {
             Error::input(format!(
-                "no controller `{name}`: expected one of {}",
-                self.names().join(", ")
+                "no controller `{name}`: expected one of {}{}",
+                self.names().join(", "),
+                crate::text::suggest(name, self.names())
             ))
         })
     }
@@ -190,8 +194,9 @@ impl Registry {
                     &crate::scenario::validate::bad(
                         format!("controller.{key}"),
                         format!(
-                            "the table of a registered controller ({})",
-                            known.join(", ")
+                            "the table of a registered controller ({}){}",
+                            known.join(", "),
+                            crate::text::suggest(key, known.iter().copied())
                         ),
                     ),
                 ));
@@ -205,9 +210,10 @@ impl Registry {
                 &crate::scenario::validate::bad(
                     "controller.scheme",
                     format!(
-                        "one of {}, got \"{}\"",
+                        "one of {}, got \"{}\"{}",
                         self.names().join(", "),
-                        sc.controller.scheme
+                        sc.controller.scheme,
+                        crate::text::suggest(&sc.controller.scheme, self.names())
                     ),
                 ),
             )
@@ -296,6 +302,44 @@ mod tests {
             .to_string();
         assert!(msg.contains("letters, digits"), "{msg}");
         assert!(Registry::builtin().with(spec("pd_gravity")).is_ok());
+    }
+
+    #[test]
+    fn a_rate_range_that_is_not_finite_ordered_and_bounded_is_refused() {
+        // `inf` made the scan's grid a "capacity overflow" panic (issue 28); 1e-300..1e300 and
+        // 5e-324..1 asked for a grid of thousands of points per scenario.
+        let spec = |lo: f64, hi: f64| {
+            let t = TableSpec::new("mine", "k = 1.0".parse().unwrap(), |_| Ok(()));
+            ControllerSpec::new("mine", "x", |_| Err(Error::input("unused")))
+                .with_table(t)
+                .with_rate(RateSpec::new(&["k"], "k", lo, hi))
+        };
+        for (lo, hi) in [
+            (1.0, f64::INFINITY),
+            (f64::NAN, 1.0),
+            (1e-300, 1e300),
+            (5e-324, 1.0),
+            (0.0, 1.0),
+            (-1.0, 1.0),
+            (2.0, 1.0),
+            (1.0, 1.0),
+        ] {
+            let msg = Registry::builtin()
+                .with(spec(lo, hi))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                msg.contains("controller `mine`: rate range: expected"),
+                "[{lo}, {hi}]: {msg}"
+            );
+        }
+        assert!(Registry::builtin().with(spec(1e-6, 1e6)).is_ok());
+        // Every built-in's range passes the same rule.
+        for s in Registry::builtin().all() {
+            if let Some(r) = s.rate() {
+                r.check(s.name()).unwrap();
+            }
+        }
     }
 
     #[test]

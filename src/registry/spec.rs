@@ -105,7 +105,7 @@ impl TableSpec {
             } else {
                 format!("{}.{rel}", self.path())
             };
-            Bad::said(key, e.inner().to_string().trim())
+            Bad::said(key, crate::text::with_suggestion(e.inner().to_string().trim()))
         })
     }
 
@@ -131,7 +131,14 @@ pub struct RateSpec {
 }
 
 impl RateSpec {
-    /// A rate set by `keys` (the first is the rate), scanned over [lo, hi].
+    /// Most decades a scan range may span: the built-ins span 7, and at the command line's
+    /// finest grid (32 points a decade) 12 decades are 385 runs per scenario. A wider range is
+    /// a typo (or `inf`), and its grid would not fit in memory.
+    pub const MAX_DECADES: f64 = 12.0;
+
+    /// A rate set by `keys` (the first is the rate), scanned over [lo, hi]; see
+    /// [`RateSpec::check`] for the ranges [`Registry::register`](super::Registry::register)
+    /// accepts.
     pub fn new(keys: &[&str], symbol: &str, lo: f64, hi: f64) -> Self {
         Self {
             keys: keys.iter().map(|k| k.to_string()).collect(),
@@ -139,6 +146,32 @@ impl RateSpec {
             lo,
             hi,
         }
+    }
+
+    /// Check the scan range: finite, 0 < lo < hi, and at most [`RateSpec::MAX_DECADES`]
+    /// decades wide (so that its grid has a bounded number of points); and at least one key.
+    /// The message says what was expected, for the controller `name`.
+    pub fn check(&self, name: &str) -> std::result::Result<(), String> {
+        let (lo, hi) = (self.lo, self.hi);
+        if self.keys.is_empty() || self.keys.iter().any(|k| k.trim().is_empty()) {
+            return Err(format!(
+                "controller `{name}`: a learning rate needs the key of its table that sets it"
+            ));
+        }
+        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo) {
+            return Err(format!(
+                "controller `{name}`: rate range: expected finite bounds with 0 < lo < hi, got [{lo}, {hi}]"
+            ));
+        }
+        if (hi / lo).log10() > Self::MAX_DECADES {
+            return Err(format!(
+                "controller `{name}`: rate range: expected at most {} decades (hi/lo ≤ 1e{}), got [{lo}, {hi}] ({:.3e})",
+                Self::MAX_DECADES,
+                Self::MAX_DECADES,
+                hi / lo
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -250,60 +250,56 @@ fn resolve_base(
     Ok(merged)
 }
 
-/// `--set` overrides as the TOML table they describe (for writing a fragment of them).
+/// Overrides as the TOML table they describe (for writing a fragment of them): each `--set`,
+/// and each fragment of [`overrides_from`] merged whole.
 pub fn table_from_overrides(overrides: &[String]) -> Result<toml::Table> {
     let mut t = toml::Table::new();
     for o in overrides {
-        apply_override(&mut t, "--set", source_of(o).1)?;
+        match source_of(o) {
+            (Some(file), text) => {
+                deep_merge(&mut t, fragment_table(text, file)?);
+            }
+            (None, spec) => {
+                apply_override(&mut t, "--set", spec)?;
+            }
+        }
     }
     Ok(t)
 }
 
-/// Between the file an override was read from and the override itself, in the overrides of
-/// [`overrides_from`]: `FILE\0key=value`. No command-line argument can hold a NUL byte, so a
-/// `--set` never carries one.
+/// Between a fragment's file name and its text, in the override that [`overrides_from`] makes
+/// of it: `FILE\0TEXT`. No command-line argument can hold a NUL byte, so a `--set` never
+/// carries one.
 const FROM_FILE: char = '\0';
 
-/// The file an override was read from (`--with FILE`), if any, and the `key=value` itself.
+/// The fragment file an override holds (`--with FILE`) and its text, or `None` and the
+/// `key=value` of a `--set`.
 fn source_of(o: &str) -> (Option<&str>, &str) {
     match o.split_once(FROM_FILE) {
-        Some((file, spec)) => (Some(file), spec),
+        Some((file, text)) => (Some(file), text),
         None => (None, o),
     }
 }
 
-/// The keys of a TOML fragment as overrides (`controller.nn.eta.tau=2.15`), leaving out
-/// `base` and `name`: how `--with FILE` applies one file's settings to every scenario of a suite.
-/// Each override carries the fragment's name, so that an error about one of its values names
-/// the fragment (`a.toml (--with tuned.toml: controller.nn.eta.u=-1)`).
+/// A fragment's text as the table it applies: all of it but `base` and `name`.
+fn fragment_table(text: &str, file: &str) -> Result<toml::Table> {
+    let mut t = parse_file(text, file)?;
+    t.remove("base");
+    t.remove("name");
+    Ok(t)
+}
+
+/// A TOML fragment as one override: how `--with FILE` applies one file's settings (all but
+/// `base` and `name`) to every scenario of a suite. The fragment is merged whole over each
+/// scenario, after its `base =` chain and before the `--set`s, as a derived file is merged over
+/// its base: tables key by key, a table with another `kind` (or `replace = true`) replacing the
+/// scenario's. Errors about its values name the fragment, its line and its column.
 pub fn overrides_from(path: &Path) -> Result<Vec<String>> {
     let name = path.display().to_string();
     let text = crate::input::read_text(path, crate::input::MAX_TEXT_BYTES, "a scenario fragment")?;
-    let table: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| Error::input(format!("{name}: {}", e.message().trim())))?;
-    fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
-        for (k, v) in t {
-            let key = if prefix.is_empty() {
-                k.clone()
-            } else {
-                format!("{prefix}.{k}")
-            };
-            match v {
-                toml::Value::Table(inner) => flatten(&key, inner, out),
-                other => out.push(format!("{key}={other}")),
-            }
-        }
-    }
-    let mut out = Vec::new();
-    let mut t = table;
-    t.remove("base");
-    t.remove("name");
-    flatten("", &t, &mut out);
-    Ok(out
-        .into_iter()
-        .map(|o| format!("{name}{FROM_FILE}{o}"))
-        .collect())
+    // Parsed here too, so that a fragment with a syntax error is refused before any scenario.
+    fragment_table(&text, &name)?;
+    Ok(vec![format!("{name}{FROM_FILE}{text}")])
 }
 
 /// Parse, merge with any base, override and deserialize TOML text (not yet validated). Errors
@@ -325,18 +321,72 @@ pub(super) fn parse_text(
         &mut origins,
     )?;
     for o in overrides {
-        let (from, spec) = source_of(o);
-        let key = apply_override(&mut table, file, spec).map_err(|e| match (from, e) {
-            (Some(f), Error::Input(m)) => Error::Input(format!("--with {f}: {m}")),
-            (_, e) => e,
-        })?;
-        let source = match from {
-            Some(f) => format!("--with {f}: {spec}"),
-            None => format!("--set {spec}"),
-        };
-        origins.set_by_override(&key, &source);
+        match source_of(o) {
+            (Some(fragment), text) => {
+                let mut replaced = Vec::new();
+                merge_noting(
+                    &mut table,
+                    fragment_table(text, fragment)?,
+                    "",
+                    &mut replaced,
+                );
+                origins.record_fragment(text, fragment, &|k, _| replaced.iter().any(|r| r == k));
+            }
+            (None, spec) => {
+                let key = apply_override(&mut table, file, spec)?;
+                origins.set_by_override(&key, &format!("--set {}", crate::text::clip(spec)));
+            }
+        }
     }
     from_table(table, origins)
+}
+
+/// The table at a path of error messages (`trajectory`, `events[3]`), if there is one.
+fn table_at<'a>(root: &'a mut toml::Table, path: &str) -> Option<&'a mut toml::Table> {
+    let (name, index) = match path.split_once('[') {
+        Some((name, rest)) => (name, Some(rest.strip_suffix(']')?.parse::<usize>().ok()?)),
+        None => (path, None),
+    };
+    let v = root.get_mut(name)?;
+    let v = match index {
+        Some(i) => v.as_array_mut()?.get_mut(i)?,
+        None => v,
+    };
+    v.as_table_mut()
+}
+
+/// The key inside the table at `path` that an error there is about, when serde cannot say: a
+/// `kind`-tagged table (`[trajectory]`, an `[[events]]` entry) is read whole before its
+/// fields, so its errors carry only the table's path. The culprit is the key whose removal
+/// changes the error (a wrong type becomes "missing field", or no error at all).
+fn culprit(root: &toml::Table, path: &str) -> Option<String> {
+    let error_at = |t: toml::Table| {
+        serde_path_to_error::deserialize::<_, Scenario>(toml::Value::Table(t))
+            .err()
+            .map(|e| (e.path().to_string(), e.inner().to_string()))
+    };
+    let mut probe = root.clone();
+    let keys: Vec<String> = table_at(&mut probe, path)?
+        .keys()
+        .filter(|k| *k != "kind")
+        .cloned()
+        .collect();
+    if keys.len() > 64 {
+        return None;
+    }
+    let before = error_at(root.clone());
+    keys.into_iter().find(|k| {
+        let mut without = root.clone();
+        if let Some(t) = table_at(&mut without, path) {
+            t.remove(k);
+        }
+        error_at(without) != before
+    })
+}
+
+/// True for the path of a `kind`-tagged table, whose errors [`culprit`] places.
+fn is_tagged(path: &str) -> bool {
+    path == "trajectory" || (path.starts_with("events[") && path.ends_with(']'))
 }
 
 /// A merged table as a scenario: each controller's own table is kept as written (the registry
@@ -355,10 +405,19 @@ fn from_table(mut table: toml::Table, origins: Origins) -> Result<Scenario> {
             }
         }
     }
+    let kept = table.clone();
     let mut sc: Scenario =
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let key = e.path().to_string();
             let key = if key == "." { String::new() } else { key };
+            let missing = e.inner().to_string().starts_with("missing field");
+            let inner = (is_tagged(&key) && !missing)
+                .then(|| culprit(&kept, &key))
+                .flatten();
+            let key = match inner {
+                Some(inner) => format!("{key}.{inner}"),
+                None => key,
+            };
             let named = if key.is_empty() {
                 String::new()
             } else {
@@ -367,7 +426,7 @@ fn from_table(mut table: toml::Table, origins: Origins) -> Result<Scenario> {
             Error::input(format!(
                 "{}:{named} {}",
                 origins.place(&key),
-                e.inner().to_string().trim()
+                crate::text::with_suggestion(e.inner().to_string().trim())
             ))
         })?;
     sc.controller.tables = tables;

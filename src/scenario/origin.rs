@@ -160,6 +160,25 @@ impl Origins {
         self.walk_table(doc.get_ref(), "", &lines, &source, replaced);
     }
 
+    /// [`Origins::record_file`] for a fragment applied with `--with`: every key but its own
+    /// `base` and `name`, which it does not apply.
+    pub(super) fn record_fragment(
+        &mut self,
+        text: &str,
+        source: &str,
+        replaced: &dyn Fn(&str, &DeValue<'_>) -> bool,
+    ) {
+        let kept: Vec<(String, Origin)> = ["base", "name"]
+            .iter()
+            .filter_map(|k| self.keys.get(*k).map(|o| (k.to_string(), o.clone())))
+            .collect();
+        self.record_file(text, source, replaced);
+        for k in ["base", "name"] {
+            self.keys.remove(k);
+        }
+        self.keys.extend(kept);
+    }
+
     fn note(&mut self, key: String, text: &Lines<'_>, source: &Arc<str>, offset: usize) {
         self.keys.insert(
             key,

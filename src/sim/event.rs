@@ -103,7 +103,7 @@ pub enum Divergence {
     },
     /// A joint angle or rate is NaN or infinite.
     NonFiniteState,
-    /// The commanded torque or the NN output is NaN or infinite.
+    /// A part of the command (τ, U, F, Φ or v) is NaN or infinite.
     NonFiniteCommand,
     /// A joint rate passed [`bounds::MAX_JOINT_RATE_RADPS`].
     JointRate {
@@ -140,7 +140,7 @@ impl fmt::Display for Divergence {
             ),
             Divergence::NonFiniteState => f.write_str("joint state is not finite"),
             Divergence::NonFiniteCommand => {
-                f.write_str("commanded torque or NN output is not finite")
+                f.write_str("the command (τ, U, F, Φ or v) is not finite")
             }
             Divergence::JointRate { radps } => write!(
                 f,

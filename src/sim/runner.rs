@@ -101,7 +101,10 @@ fn divergence<const N: usize>(
     if !(q.iter().chain(qd.iter()).all(|x| x.is_finite())) {
         return Some(Divergence::NonFiniteState);
     }
-    if !(cmd.tau.iter().chain(cmd.phi.iter()).all(|x| x.is_finite())) {
+    // Every part of the command, as any controller (a user's included) may return them: a
+    // NaN U, F or v is as much a divergence as a NaN torque, and would poison the summary.
+    let parts = [&cmd.tau, &cmd.phi, &cmd.u, &cmd.f, &cmd.v];
+    if !parts.iter().all(|p| p.iter().all(|x| x.is_finite())) {
         return Some(Divergence::NonFiniteCommand);
     }
     if qd.amax() > bounds::MAX_JOINT_RATE_RADPS {

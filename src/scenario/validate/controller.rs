@@ -14,14 +14,9 @@ pub(super) fn controller(sc: &Scenario) -> Check {
             "the name of a controller, e.g. \"tau\"",
         ));
     }
-    for i in 0..sc.links() {
-        if !(c.kp[i] > 0.0 && c.kd[i] > 0.0) {
-            return Err(bad(
-                format!("controller.kp[{i}]"),
-                "positive gains kp and kd",
-            ));
-        }
-    }
+    let n = sc.links();
+    positive_gains("controller.kp", &c.kp[..n.min(c.kp.len())], "1/s²")?;
+    positive_gains("controller.kd", &c.kd[..n.min(c.kd.len())], "1/s")?;
     if c.accel_filter_hz < 0.0 {
         return Err(bad(
             "controller.accel_filter_hz",
