@@ -422,16 +422,7 @@ fn parse_factor(s: &str) -> Result<f64, String> {
         .and_then(|x| check_factor(x).map_err(|_| bad()))
 }
 
-/// A margin factor (`--min-margin`), checked: positive and finite.
-pub fn check_factor(x: f64) -> Result<f64, String> {
-    if x > 0.0 && x.is_finite() {
-        Ok(x)
-    } else {
-        Err(format!(
-            "expected a positive factor (a margin of 2 keeps η within half of the edge), got {x}"
-        ))
-    }
-}
+pub use crate::experiment::tune::check_factor;
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let (i, n) = s.split_once('/').ok_or("expected i/n, e.g. 0/4")?;

@@ -155,6 +155,17 @@ pub fn aggregate(v: &mut [f64], objective: Objective) -> f64 {
     super::sweep::quantile(v, p)
 }
 
+/// A margin factor (`--min-margin`, `min_margin=`), checked: positive and finite.
+pub fn check_factor(x: f64) -> std::result::Result<f64, String> {
+    if x > 0.0 && x.is_finite() {
+        Ok(x)
+    } else {
+        Err(format!(
+            "expected a positive factor (a margin of 2 keeps η within half of the edge), got {x}"
+        ))
+    }
+}
+
 /// Choose η for every controller of `margins` over its grid in `grids`.
 pub fn tune(
     margins: &[Margin],

@@ -43,3 +43,47 @@ pub fn write_sweep(out: &crate::experiment::sweep::SweepOutput, dir: &Path) -> a
     write_atomic(&dir.join("sweep.json"), super::Json.sweep(out).as_bytes())?;
     write_atomic(&dir.join("sweep.csv"), super::Csv.sweep(out).as_bytes())
 }
+
+/// Whether a file can be created in the folder `dir`: a probe created exclusively (never
+/// through a planted link) and removed at once.
+pub(crate) fn writable(dir: &Path) -> crate::error::Result<()> {
+    let probe = dir.join(format!(".armlab-write-test-{}", std::process::id()));
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+        .map_err(|e| crate::Error::input(format!("{}: cannot write there: {e}", dir.display())))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Make sure an output file can be written, before any work starts: its name names a file, its
+/// folder exists and can be written, and what is there now, if anything, is a regular file (a
+/// folder, a device such as `/dev/full` or a FIFO is never replaced).
+pub fn output_file(path: &Path) -> crate::error::Result<()> {
+    let shown = path.display();
+    if path.as_os_str().as_encoded_bytes().ends_with(b"/") || path.file_name().is_none() {
+        return Err(crate::Error::input(format!(
+            "{shown}: expected a file name, but it ends like a folder"
+        )));
+    }
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        return Err(crate::Error::input(format!(
+            "{shown}: the folder {} does not exist",
+            parent.display()
+        )));
+    }
+    if let Ok(meta) = std::fs::metadata(path)
+        && !meta.is_file()
+    {
+        return Err(crate::Error::input(format!(
+            "{shown}: expected a new file or a regular file to replace, but it is {}, not a regular file",
+            crate::input::kind(&meta.file_type())
+        )));
+    }
+    writable(parent)
+}

@@ -27,6 +27,7 @@
 
 pub mod look;
 mod spec;
+mod typed;
 
 /// Declares each built-in controller's file and lists its `specs()`, in the tables' order.
 macro_rules! builtins {

@@ -39,6 +39,8 @@ pub struct TableSpec {
     key: String,
     defaults: toml::Table,
     check: Arc<CheckFn>,
+    /// Read as its defaults' types: an integer where the default is a float is a float.
+    typed: bool,
 }
 
 impl TableSpec {
@@ -53,7 +55,25 @@ impl TableSpec {
             key: key.into(),
             defaults,
             check: Arc::new(check),
+            typed: false,
         }
+    }
+
+    /// A table whose schema is its defaults, for a controller that has no type of its own to
+    /// read it into (a Python controller's `params`): a key the defaults lack is refused, as
+    /// serde's `deny_unknown_fields` refuses one (with a "did you mean"), and so is a value of
+    /// another kind than its default's (a string for a number, a table for a list). An integer
+    /// stands for a float, and [`TableSpec::effective`] reads it as one.
+    pub fn typed_by_defaults(key: &str, defaults: toml::Table) -> Self {
+        let path = format!("controller.{key}");
+        let schema = defaults.clone();
+        let own = key.to_string();
+        let mut t = Self::new(key, defaults, move |sc| match sc.controller_table(&own) {
+            Some(given) => super::typed::conforms(&path, given, &schema),
+            None => Ok(()),
+        });
+        t.typed = true;
+        t
     }
 
     /// A table whose defaults are those of the paper scenario (`scenarios/paper.toml`), the one
@@ -86,11 +106,15 @@ impl TableSpec {
         &self.defaults
     }
 
-    /// The table in effect on `sc`: its own keys merged over the defaults.
+    /// The table in effect on `sc`: its own keys merged over the defaults (for a table
+    /// [typed by its defaults](TableSpec::typed_by_defaults), read as their types).
     pub fn effective(&self, sc: &Scenario) -> toml::Table {
         let mut t = self.defaults.clone();
         if let Some(own) = sc.controller_table(&self.key) {
             crate::scenario::load::deep_merge(&mut t, own.clone());
+        }
+        if self.typed {
+            super::typed::as_types_of(&mut t, &self.defaults);
         }
         t
     }

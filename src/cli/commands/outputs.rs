@@ -3,6 +3,8 @@
 use super::super::{check_signal, out};
 use crate::error::{Error, Result};
 use crate::output::{Exporter, Json, Markdown};
+pub use crate::output::files::output_file;
+use crate::output::files::writable;
 use std::path::Path;
 
 /// Print to stdout with a final newline.
@@ -30,50 +32,6 @@ pub(in crate::cli) fn output_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir)
         .map_err(|e| Error::input(format!("{}: cannot create the folder: {e}", dir.display())))?;
     writable(dir)
-}
-
-/// Whether a file can be created in the folder `dir`: a probe created exclusively (never
-/// through a planted link) and removed at once.
-fn writable(dir: &Path) -> Result<()> {
-    let probe = dir.join(format!(".armlab-write-test-{}", std::process::id()));
-    std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&probe)
-        .map_err(|e| Error::input(format!("{}: cannot write there: {e}", dir.display())))?;
-    let _ = std::fs::remove_file(&probe);
-    Ok(())
-}
-
-/// Make sure an output file can be written, before any work starts: its name names a file, its
-/// folder exists and can be written, and what is there now, if anything, is a regular file (a
-/// folder, a device such as `/dev/full` or a FIFO is never replaced).
-pub fn output_file(path: &Path) -> Result<()> {
-    let shown = path.display();
-    if path.as_os_str().as_encoded_bytes().ends_with(b"/") || path.file_name().is_none() {
-        return Err(Error::input(format!(
-            "{shown}: expected a file name, but it ends like a folder"
-        )));
-    }
-    let parent = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    if !parent.is_dir() {
-        return Err(Error::input(format!(
-            "{shown}: the folder {} does not exist",
-            parent.display()
-        )));
-    }
-    if let Ok(meta) = std::fs::metadata(path)
-        && !meta.is_file()
-    {
-        return Err(Error::input(format!(
-            "{shown}: expected a new file or a regular file to replace, but it is {}, not a regular file",
-            crate::input::kind(&meta.file_type())
-        )));
-    }
-    writable(parent)
 }
 
 /// [`output_dir`] for `dir`, then [`output_file`] for each of `names` in it.
