@@ -20,11 +20,16 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Optional, Sequence, Union
 
 from . import _native
+from ._errors import ArmlabError, ControllerError, LogError, ScenarioError
 from ._native import LINKS, SUPPORTED_LINKS, Model, Obs, Run, Scenario
 
 __all__ = [
     "LINKS",
     "SUPPORTED_LINKS",
+    "ArmlabError",
+    "ControllerError",
+    "LogError",
+    "ScenarioError",
     "Controller",
     "Model",
     "Obs",
@@ -64,9 +69,9 @@ class Controller:
     - ``rate = (key, symbol, lo, hi)``: a key of ``params`` that ``margins`` scans over
       [lo, hi], as it scans a learning rate.
 
-    For ``compare``, ``robustness`` and ``margins`` every run gets its own ``copy.deepcopy`` of
-    the object, so runs that share a rapier world never share state; ``run`` uses the object
-    itself.
+    armlab never changes your object: every run gets its own ``copy.deepcopy`` of it (so runs
+    that share a rapier world never share state), and ``run`` hands its copy back as
+    ``Run.controller``, with the state it ended the run in.
     """
 
     name: str = "python"
@@ -109,6 +114,8 @@ def _overrides(set: Overrides) -> list:
 
 
 def _controllers(controllers: Optional[Iterable[ControllerLike]]) -> Optional[list]:
+    """``controllers`` as a list: None stays None (every built-in), one name or controller is a
+    list of one, an empty list is refused by the native module."""
     if controllers is None:
         return None
     if isinstance(controllers, str) or hasattr(controllers, "control"):
@@ -163,8 +170,9 @@ def run(scenario: Scenario, controller: ControllerLike = "tau", out: Optional[Pa
 
     ``out`` is an MCAP log path. The ``Run`` has NumPy arrays ``t``, ``q``, ``qd``, ``x``,
     ``xd``, ``x_des``, ``xd_des``, ``xdd_des``, ``error``, ``tau``, ``phi``, ``v``, ``u`` and
-    ``f`` (one row per control instant), ``events`` (a list of dicts) and ``summary`` (a dict
-    with the keys and units of ``compare --json``).
+    ``f`` (one row per control instant), ``events`` (a list of dicts), ``summary`` (a dict
+    with the keys and units of ``compare --json``) and, for a Python controller, ``controller``:
+    the copy of it that ran (yours is never changed).
     """
     return _native.run(scenario, controller, None if out is None else os.fspath(out))
 
@@ -244,3 +252,22 @@ def sweep(file: PathLike, controllers: Optional[Iterable[ControllerLike]] = None
 def builtin_controllers() -> list:
     """The names of the built-in controllers, in the order armlab's tables list them."""
     return list(_native.builtin_controllers())
+
+
+def _register_gym() -> None:
+    """Register ``armlab/Arm-v0`` with Gymnasium on ``import armlab`` (Gymnasium 1.x loads no
+    plugins), so that ``gymnasium.make("armlab/Arm-v0")`` works after it; the environments'
+    module itself is imported only when one is made."""
+    try:
+        import gymnasium
+    except ImportError:  # pragma: no cover - a dependency of the package
+        return
+    if "armlab/Arm-v0" not in gymnasium.registry:
+        gymnasium.register(
+            id="armlab/Arm-v0",
+            entry_point="armlab.gym:ArmEnv",
+            vector_entry_point="armlab.gym:ArmVectorEnv",
+        )
+
+
+_register_gym()

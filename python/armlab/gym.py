@@ -16,11 +16,13 @@ duration and terminated when the run diverges (the reason is in ``info["diverged
 
 from __future__ import annotations
 
-from typing import Any, Optional
+import numbers
+from typing import Any, List, Optional, Sequence, Union
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -30,6 +32,12 @@ from ._native import Scenario
 ENV_ID = "armlab/Arm-v0"
 
 __all__ = ["ENV_ID", "ArmEnv", "ArmVectorEnv", "register_envs"]
+
+#: Most arms an ``ArmVectorEnv`` holds, and most worlds it spreads them over.
+MAX_ENVS, MAX_THREADS = 1 << 16, 1024
+
+#: Episode seeds are drawn below this bound from each arm's ``np_random``.
+_SEED_BOUND = 1 << 63
 
 
 def _scenario(scenario: Any) -> Scenario:
@@ -53,6 +61,29 @@ def _check_action(action: str) -> None:
         raise ValueError(f'action: expected "torque" (joint torques in N·m), got {action!r}')
 
 
+def _check_render_mode(render_mode: Optional[str]) -> None:
+    if render_mode is not None and render_mode != "rgb_array":
+        raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+
+
+def _whole(value: Any, what: str, lo: int, hi: int) -> int:
+    """``value`` as a whole number in [lo, hi], or a ``ValueError`` naming ``what``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not lo <= int(value) <= hi:
+        raise ValueError(f"{what}: expected a whole number from {lo} to {hi}, got {value!r}")
+    return int(value)
+
+
+def _generator(seed: Optional[int]) -> np.random.Generator:
+    """A generator seeded as Gymnasium seeds ``np_random`` (``seeding.np_random``)."""
+    return seeding.np_random(seed)[0]
+
+
+def _draw(rng: np.random.Generator) -> int:
+    """The seed of one episode (its sensor noise, and everything else random in it), drawn from
+    an environment's ``np_random``: successive episodes differ, and a seeded reset repeats."""
+    return int(rng.integers(0, _SEED_BOUND))
+
+
 def _picture(sc: Scenario, q, t: float) -> np.ndarray:
     """The arm at joint angles ``q`` over the desired path, as an RGB array (H, W, 3)."""
     h, w, data = _native.draw_arm(sc, np.asarray(q, dtype=np.float64), float(t))
@@ -61,14 +92,14 @@ def _picture(sc: Scenario, q, t: float) -> np.ndarray:
 
 class ArmEnv(gymnasium.Env):
     """One arm of ``scenario`` (a ``Scenario``, a path, or None for the paper's) in a rapier
-    world of its own."""
+    world of its own. ``reset(seed=s)`` reseeds ``np_random``, from which each episode draws
+    its seed (its sensor noise); ``reset()`` continues it, so successive episodes differ."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, scenario: Any = None, action: str = "torque", render_mode: Optional[str] = None):
         _check_action(action)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        _check_render_mode(render_mode)
         self.scenario = _scenario(scenario)
         self.observation_space, self.action_space = _spaces(self.scenario)
         self.render_mode = render_mode
@@ -78,7 +109,7 @@ class ArmEnv(gymnasium.Env):
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
-        obs = self._sim.reset(seed)
+        obs = self._sim.reset(_draw(self.np_random))
         self._t = 0.0
         return obs, {"t": 0.0}
 
@@ -93,12 +124,17 @@ class ArmEnv(gymnasium.Env):
         return _picture(self.scenario, self._sim.true_q(), self._t)
 
 
+Seeds = Union[None, int, Sequence[Optional[int]]]
+
+
 class ArmVectorEnv(VectorEnv):
     """``num_envs`` arms of ``scenario`` in one rapier world, stepped together (one world step
     per physics step for every arm), each its own episode, reset on the step after it ends
     (Gymnasium's next-step autoreset). Arm i is bit-identical to an ``ArmEnv`` given the same
-    actions; ``reset(seed=s)`` seeds arm i with s + i. The arms are spread over ``threads``
-    rapier worlds (0: one per core), stepped in parallel with the GIL released."""
+    actions and seeds: each arm has its own ``np_random``, and ``reset(seed=s)`` seeds arm i
+    with s + i (or with ``seed[i]`` for a list), as Gymnasium's ``SyncVectorEnv`` does. The arms
+    are spread over ``threads`` rapier worlds (0: one per core), stepped in parallel on armlab's
+    thread pool with the GIL released."""
 
     metadata = {
         "render_modes": ["rgb_array"],
@@ -115,19 +151,44 @@ class ArmVectorEnv(VectorEnv):
         threads: int = 0,
     ):
         _check_action(action)
+        _check_render_mode(render_mode)
+        self.num_envs = _whole(num_envs, "num_envs", 1, MAX_ENVS)
+        threads = _whole(threads, "threads", 0, MAX_THREADS)
         self.scenario = _scenario(scenario)
-        self.num_envs = int(num_envs)
         self.single_observation_space, self.single_action_space = _spaces(self.scenario)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = render_mode
         self._sim = _native.VecEnv(self.scenario, self.num_envs, threads)
+        self._rngs: List[Optional[np.random.Generator]] = [None] * self.num_envs
         self._done = np.zeros(self.num_envs, dtype=bool)
         self._t = np.zeros(self.num_envs)
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
-        super().reset(seed=seed)
-        obs = self._sim.reset(seed)
+    def _arm_rng(self, i: int) -> np.random.Generator:
+        if self._rngs[i] is None:
+            self._rngs[i] = _generator(None)
+        return self._rngs[i]
+
+    def _seeds(self, seed: Seeds) -> list:
+        """One seed (or None) per arm, as ``SyncVectorEnv.reset`` reads ``seed``."""
+        n = self.num_envs
+        if seed is None:
+            return [None] * n
+        if isinstance(seed, numbers.Integral) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(n)]
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"seed: expected an int, None or a list of {n} seeds, got a list of {len(seeds)}")
+        return seeds
+
+    def reset(self, *, seed: Seeds = None, options: Optional[dict] = None):
+        seeds = self._seeds(seed)
+        if isinstance(seed, numbers.Integral):
+            super().reset(seed=int(seed))
+        for i, s in enumerate(seeds):
+            if s is not None:
+                self._rngs[i] = _generator(s)
+        obs = self._sim.reset([_draw(self._arm_rng(i)) for i in range(self.num_envs)])
         self._done[:] = False
         self._t[:] = 0.0
         return obs, {}
@@ -137,7 +198,7 @@ class ArmVectorEnv(VectorEnv):
         t, e = raw["t"], raw["e_norm"]
         if self._done.any():
             for i in np.flatnonzero(self._done):
-                obs[i] = self._sim.reset_one(int(i))
+                obs[i] = self._sim.reset_one(int(i), _draw(self._arm_rng(int(i))))
                 t[i] = 0.0
         self._t = t
         self._done = terminated | truncated
@@ -155,8 +216,7 @@ class ArmVectorEnv(VectorEnv):
 
 
 def register_envs() -> None:
-    """Register ``armlab/Arm-v0`` with Gymnasium (done on import of ``armlab.gym``, and by
-    Gymnasium itself through the package's ``gymnasium.envs`` entry point)."""
+    """Register ``armlab/Arm-v0`` with Gymnasium (done on ``import armlab`` already)."""
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(
             id=ENV_ID,

@@ -4,18 +4,24 @@
 //!
 //! A controller is any object with `control(self, obs)`, a `name`, and optionally `reset(self)`,
 //! `description` (one line), `phi_unit`, `params` (a dict: its own scenario table
-//! `[controller.NAME]` and its defaults) and `rate = (key, symbol, lo, hi)` (a key of `params`
-//! that margins and tune scan, over [lo, hi]). `control` returns N joint torques, or a dict with
-//! `tau` and any of `u`, `f`, `phi`, `v`, `singular` and `param_l1`, which are logged, summarised
-//! and checked as a built-in's are (a Σ|w| past the runner's bound is a divergence). For a
-//! multi-run command each run gets its own `copy.deepcopy` of the object, so runs that share a
-//! rapier world never share state; `run` uses the object itself. Before the first instant armlab
-//! sets `params` to the table in effect on the run's scenario and calls `reset()`.
+//! `[controller.NAME]` and its defaults, which are also its schema: a key they lack, or a value
+//! of another kind, is refused as a Rust table refuses it) and `rate = (key, symbol, lo, hi)` (a
+//! number of `params` that margins and tune scan, over [lo, hi], checked by the registry's rule).
+//! `control` returns N joint torques, or a mapping with `tau` and any of `u`, `f`, `phi`, `v`,
+//! `singular` and `param_l1`, which are logged, summarised and checked as a built-in's are: a
+//! NaN or infinity in any of them, or a Σ|w| past the runner's bound, is a divergence.
 //!
-//! The GIL is taken once per control instant. A Python exception, a torque of the wrong shape
-//! or a non-finite torque stops the run at that instant as a divergence with the message (the
-//! logs are finalised), stops every other run of the call, and is raised again in Python.
+//! armlab never changes the user's object: each run gets its own `copy.deepcopy` of it, whose
+//! `params` is set to the table in effect on the run's scenario and whose `reset()` is called
+//! before the first instant (`run` hands its copy back as `Run.controller`).
+//!
+//! The GIL is taken once per control instant. A Python exception, or a command of the wrong
+//! shape or kind, stops the run at that instant as a divergence with the message (the logs are
+//! finalised), stops every other run of the call, and is raised in Python as a
+//! `ControllerError` naming the controller and the instant (the exception as its cause).
 
+use crate::convert::{table_to_py, to_table, type_name};
+use crate::errors::controller_error;
 use crate::model::{MAX_LINKS, Model, on_links, vec, vec_arg};
 use armlab::arm::{Arm, VecN};
 use armlab::control::{Command, Controller, Sensed};
@@ -23,17 +29,20 @@ use armlab::registry::{BuildAnyLinks, Built, ControllerSpec, RateSpec, TableSpec
 use armlab::scenario::Scenario;
 use armlab::trajectory::Desired;
 use numpy::PyArray1;
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyAttributeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyType};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// What the runs of one call share: the first Python error, and the flag that stops the others.
+/// What the runs of one call share: the first Python error, the flag that stops the others,
+/// and (for `run`) the copy of the controller that ran.
 #[derive(Default)]
 pub struct Shared {
     error: Mutex<Option<PyErr>>,
     stop: AtomicBool,
+    ran: Mutex<Option<Py<PyAny>>>,
 }
 
 impl Shared {
@@ -52,6 +61,11 @@ impl Shared {
     /// The flag that stops every run of the call.
     pub fn stop(&self) -> &AtomicBool {
         &self.stop
+    }
+
+    /// The copy of a Python controller that the call's last run was built with.
+    pub fn take_ran(&self) -> Option<Py<PyAny>> {
+        self.ran.lock().unwrap_or_else(|p| p.into_inner()).take()
     }
 
     /// How the call runs many runs: in parallel on all cores, stopped by [`Self::stop`].
@@ -200,27 +214,31 @@ struct PyController {
 }
 
 impl PyController {
-    /// One call of `control(obs)`, its result checked: N finite torques, or a dict of a command.
+    /// One call of `control(obs)`, its result read as a command; an error is a
+    /// `ControllerError` naming the controller and the instant.
     fn call<const N: usize>(
         &self,
         py: Python<'_>,
         s: &Sensed<N>,
         d: &Desired<N>,
     ) -> PyResult<Command<N>> {
-        let obs = Obs::new(s, d, self.model.clone_ref(py));
-        let out = self.obj.bind(py).call_method1("control", (obs,))?;
         let what = At {
             name: self.name,
             t_s: s.t_s,
         };
-        let cmd = command::<N>(&out, what)?;
-        if !cmd.tau.iter().all(|x| x.is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "{what} returned a torque that is not finite: {:?}",
-                cmd.tau.as_slice()
-            )));
-        }
-        Ok(cmd)
+        let obs = Obs::new(s, d, self.model.clone_ref(py));
+        let out = self
+            .obj
+            .bind(py)
+            .call_method1("control", (obs,))
+            .map_err(|e| {
+                let msg = format!("{what} raised {}", e);
+                controller_error(py, msg, self.name, Some(s.t_s), Some(e))
+            })?;
+        command::<N>(&out, what).map_err(|e| {
+            let msg = e.value(py).to_string();
+            controller_error(py, msg, self.name, Some(s.t_s), None)
+        })
     }
 }
 
@@ -261,8 +279,21 @@ const COMMAND_KEYS: [&str; 7] = ["tau", "u", "f", "phi", "v", "singular", "param
 /// What `control()` returned as a command: an array is the torque alone; a dict has `tau` and
 /// any of the other [`COMMAND_KEYS`] (missing ones are zero, as for a built-in that has none).
 fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Command<N>> {
-    let Ok(dict) = out.cast::<PyDict>() else {
-        return Ok(Command::torque(vec_arg(out, Returned(what, None))?));
+    let converted;
+    let dict = match out.cast::<PyDict>() {
+        Ok(d) => d,
+        Err(_) if is_mapping(out)? => {
+            converted = PyDict::new(out.py());
+            converted.update(&out.call_method0("items")?.cast_into()?).or_else(|_| {
+                for kv in out.call_method0("items")?.try_iter()? {
+                    let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = kv?.extract()?;
+                    converted.set_item(k, v)?;
+                }
+                PyResult::Ok(())
+            })?;
+            &converted
+        }
+        Err(_) => return Ok(Command::torque(vec_arg(out, Returned(what, None))?)),
     };
     for k in dict.keys() {
         let k = k.str()?.to_string();
@@ -282,8 +313,17 @@ fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Com
         .ok_or_else(|| PyValueError::new_err(format!("{what} returned a dict without `tau`")))?;
     let zero = |k: &str| part(k).map(|v| v.unwrap_or_else(VecN::zeros));
     let param_l1 = match dict.get_item("param_l1")? {
+        Some(v) if v.is_instance_of::<pyo3::types::PyBool>() || v.is_instance_of::<pyo3::types::PyString>() => {
+            return Err(PyValueError::new_err(format!(
+                "{what}[\"param_l1\"]: expected a number (Σ|w|), got {}",
+                type_name(&v)
+            )));
+        }
         Some(v) => v.extract::<f64>().map_err(|_| {
-            PyValueError::new_err(format!("{what}[\"param_l1\"]: expected a number (Σ|w|)"))
+            PyValueError::new_err(format!(
+                "{what}[\"param_l1\"]: expected a number (Σ|w|), got {}",
+                type_name(&v)
+            ))
         })?,
         None => 0.0,
     };
@@ -298,6 +338,8 @@ fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Com
             .map_err(|_| PyValueError::new_err(format!("{what}[\"singular\"]: expected a bool")))?,
         None => false,
     };
+    // A NaN or infinity anywhere in the command is the runner's to find: the run diverges at
+    // this instant, as a built-in's does.
     Ok(Command {
         tau,
         u: zero("u")?,
@@ -311,10 +353,16 @@ fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Com
 
 impl<const N: usize> Controller<N> for PyController {
     fn control(&mut self, s: &Sensed<N>, d: &Desired<N>) -> Command<N> {
-        match Python::attach(|py| self.call(py, s, d)) {
+        let out = Python::attach(|py| {
+            self.call(py, s, d).map_err(|e| {
+                let msg = e.value(py).str().map(|m| m.to_string());
+                (e, msg.unwrap_or_default())
+            })
+        });
+        match out {
             Ok(cmd) => cmd,
-            Err(e) => {
-                self.failure = Some(e.to_string());
+            Err((e, message)) => {
+                self.failure = Some(message);
                 self.shared.fail(e);
                 Command::torque(VecN::repeat(f64::NAN))
             }
@@ -326,61 +374,26 @@ impl<const N: usize> Controller<N> for PyController {
     }
 }
 
-/// A Python value as a TOML value (numbers, booleans, strings, lists and dicts).
-fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
-    use toml::Value as T;
-    if let Ok(b) = v.extract::<bool>() {
-        return Ok(T::Boolean(b));
-    }
-    if v.is_instance_of::<pyo3::types::PyInt>() {
-        return Ok(T::Integer(v.extract()?));
-    }
-    if let Ok(f) = v.extract::<f64>() {
-        return Ok(T::Float(f));
-    }
-    if let Ok(s) = v.extract::<String>() {
-        return Ok(T::String(s));
-    }
-    if let Ok(d) = v.cast::<PyDict>() {
-        return Ok(T::Table(to_table(d, key)?));
-    }
-    if let Ok(l) = v.cast::<PyList>() {
-        return l
-            .iter()
-            .map(|x| to_toml(&x, key))
-            .collect::<PyResult<_>>()
-            .map(T::Array);
-    }
-    if let Ok(l) = v.cast::<PyTuple>() {
-        return l
-            .iter()
-            .map(|x| to_toml(&x, key))
-            .collect::<PyResult<_>>()
-            .map(T::Array);
-    }
-    Err(PyTypeError::new_err(format!(
-        "{key}: expected a number, boolean, string, list or dict, got {}",
-        v.get_type().name()?
-    )))
-}
+/// `collections.abc.Mapping`, looked up once.
+static MAPPING: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
-/// A Python dict as a TOML table.
-fn to_table(d: &Bound<'_, PyDict>, at: &str) -> PyResult<toml::Table> {
-    let mut t = toml::Table::new();
-    for (k, v) in d.iter() {
-        let k: String = k.extract()?;
-        let key = format!("{at}.{k}");
-        t.insert(k, to_toml(&v, &key)?);
-    }
-    Ok(t)
+/// Whether `v` is a mapping (a read-only `MappingProxyType`, say) other than a dict.
+fn is_mapping(v: &Bound<'_, PyAny>) -> PyResult<bool> {
+    let py = v.py();
+    let m = MAPPING.get_or_try_init(py, || {
+        py.import("collections.abc")?
+            .getattr("Mapping")?
+            .cast_into::<PyType>()
+            .map(Bound::unbind)
+            .map_err(PyErr::from)
+    })?;
+    v.is_instance(m.bind(py))
 }
 
 /// How a Python controller is made for each run, for an arm of any supported size.
 struct PyBuild {
-    /// The object the user gave.
+    /// The object the user gave, never changed: each run gets a deep copy.
     source: Py<PyAny>,
-    /// Whether each run gets its own deep copy of it.
-    copies: bool,
     shared: std::sync::Arc<Shared>,
     /// Its own scenario table, if it has `params`.
     table: Option<TableSpec>,
@@ -388,25 +401,34 @@ struct PyBuild {
 }
 
 impl PyBuild {
-    /// The object for one run: a copy (or the object itself), its `params` set to the table in
-    /// effect on `sc`, reset.
+    /// The object for one run: a deep copy of the user's, its `params` set to the table in
+    /// effect on `sc`, reset. Every error is a `ControllerError` naming the controller.
     fn object(&self, py: Python<'_>, sc: &Scenario) -> PyResult<Py<PyAny>> {
-        let obj = if self.copies {
-            py.import("copy")?
-                .call_method1("deepcopy", (self.source.bind(py),))?
-                .unbind()
-        } else {
-            self.source.clone_ref(py)
+        let name = self.name.as_str();
+        let fail = |step: &str, e: PyErr| {
+            let msg = format!("controller `{name}`: {step} raised {e}");
+            controller_error(py, msg, name, None, Some(e))
         };
+        let obj = py
+            .import("copy")?
+            .call_method1("deepcopy", (self.source.bind(py),))
+            .map_err(|e| {
+                fail(
+                    "copy.deepcopy(controller) (armlab runs a copy of each controller, so that \
+                     it never changes yours; give its class a __deepcopy__ if it holds what \
+                     cannot be copied)",
+                    e,
+                )
+            })?;
         if let Some(t) = &self.table {
-            let json = serde_json::to_string(&t.effective(sc)).expect("a TOML table serialises");
-            obj.bind(py)
-                .setattr("params", crate::from_json(py, &json)?)?;
+            let params = table_to_py(py, &t.effective(sc))?;
+            obj.setattr("params", params)
+                .map_err(|e| fail("setting `params` on its copy", e))?;
         }
-        if obj.bind(py).hasattr("reset")? {
-            obj.bind(py).call_method0("reset")?;
+        if obj.hasattr("reset")? {
+            obj.call_method0("reset").map_err(|e| fail("reset()", e))?;
         }
-        Ok(obj)
+        Ok(obj.unbind())
     }
 }
 
@@ -414,10 +436,15 @@ impl BuildAnyLinks for PyBuild {
     fn build<const N: usize>(&self, sc: &Scenario) -> armlab::Result<Built<N>> {
         Python::attach(|py| {
             let obj = self.object(py, sc).map_err(|e| {
-                let msg = format!("controller `{}`: {e}", self.name);
+                let msg = e
+                    .value(py)
+                    .str()
+                    .map(|m| m.to_string())
+                    .unwrap_or_default();
                 self.shared.fail(e);
                 armlab::Error::input(msg)
             })?;
+            *self.shared.ran.lock().unwrap_or_else(|p| p.into_inner()) = Some(obj.clone_ref(py));
             let model = Py::new(py, Model::new(sc.nominal_arm::<N>(), sc.singularity()))
                 .map_err(|e| armlab::Error::input(e.to_string()))?;
             let id = armlab::control::ControllerId::intern(&self.name);
@@ -432,73 +459,146 @@ impl BuildAnyLinks for PyBuild {
     }
 }
 
+/// An optional attribute of a controller: `None` when it is absent (an `AttributeError`) or
+/// `None`; any other exception its getter raises is a `ControllerError` naming `name`.
+fn optional<'py>(
+    obj: &Bound<'py, PyAny>,
+    attr: &str,
+    name: &str,
+) -> PyResult<Option<Bound<'py, PyAny>>> {
+    let py = obj.py();
+    match obj.getattr(attr) {
+        Ok(v) if v.is_none() => Ok(None),
+        Ok(v) => Ok(Some(v)),
+        Err(e) if e.is_instance_of::<PyAttributeError>(py) => Ok(None),
+        Err(e) => Err(controller_error(
+            py,
+            format!("controller `{name}`: reading its `{attr}` raised {e}"),
+            name,
+            None,
+            Some(e),
+        )),
+    }
+}
+
+/// A `ControllerError` about how controller `name` is defined.
+fn badly_defined(py: Python<'_>, name: &str, what: impl std::fmt::Display) -> PyErr {
+    controller_error(py, format!("controller `{name}`: {what}"), name, None, None)
+}
+
+/// The number at a dotted key of a table, if there is one.
+fn number_at(t: &toml::Table, key: &str) -> Option<f64> {
+    let mut parts = key.split('.');
+    let mut v = t.get(parts.next()?)?;
+    for p in parts {
+        v = v.as_table()?.get(p)?;
+    }
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+}
+
 /// Making specs of Python controllers.
 pub struct PySpec;
 
 impl PySpec {
-    /// The spec of a Python controller object: `copies` gives each run its own deep copy.
+    /// The name of a Python controller object (its `name`), with what is wrong with it if it is
+    /// not one.
+    pub fn name(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+        let py = obj.py();
+        let shown = || obj.repr().map(|r| r.to_string()).unwrap_or_default();
+        match obj.getattr("control") {
+            Ok(c) if c.is_callable() => {}
+            Ok(_) | Err(_) => {
+                return Err(PyTypeError::new_err(format!(
+                    "a controller is a built-in's name or an object with control(obs) and a name; got {}",
+                    shown()
+                )));
+            }
+        }
+        let value = match obj.getattr("name") {
+            Ok(v) => v,
+            Err(e) if e.is_instance_of::<PyAttributeError>(py) => {
+                return Err(PyTypeError::new_err(format!(
+                    "the controller {} has no `name` attribute",
+                    shown()
+                )));
+            }
+            Err(e) => {
+                let msg = format!("the controller {}: reading its `name` raised {e}", shown());
+                return Err(controller_error(py, msg, "", None, Some(e)));
+            }
+        };
+        value.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "the controller {}: `name` must be a string, got {}",
+                shown(),
+                type_name(&value)
+            ))
+        })
+    }
+
+    /// The spec of a Python controller object, its runs recorded in `shared`.
     pub fn spec(
         obj: &Bound<'_, PyAny>,
-        copies: bool,
         shared: &std::sync::Arc<Shared>,
     ) -> PyResult<ControllerSpec> {
-        if !obj.hasattr("control")? || !obj.getattr("control")?.is_callable() {
-            return Err(PyTypeError::new_err(format!(
-                "a controller is a built-in's name or an object with control(obs) and a name; got {}",
-                obj.repr()?
-            )));
-        }
-        let name: String = obj
-            .getattr("name")
-            .map_err(|_| {
-                PyTypeError::new_err(format!(
-                    "the controller {} has no `name` attribute",
-                    obj.repr().map(|r| r.to_string()).unwrap_or_default()
-                ))
-            })?
-            .extract()?;
-        let description: String = match obj.getattr("description") {
-            Ok(d) if !d.is_none() => d.extract()?,
-            _ => format!("Python controller {}", obj.get_type().qualname()?),
+        let py = obj.py();
+        let name = Self::name(obj)?;
+        let description: String = match optional(obj, "description", &name)? {
+            Some(d) => d
+                .extract()
+                .map_err(|_| badly_defined(py, &name, "description must be a string"))?,
+            None => format!("Python controller {}", obj.get_type().qualname()?),
         };
-        let table = match obj.getattr("params") {
-            Ok(p) if !p.is_none() => {
-                let d = p.cast::<PyDict>().map_err(|_| {
-                    PyTypeError::new_err(format!("controller `{name}`: params must be a dict"))
-                })?;
-                Some(TableSpec::new(
-                    &name,
-                    to_table(d, &format!("controller.{name}"))?,
-                    |_| Ok(()),
-                ))
+        let params = match optional(obj, "params", &name)? {
+            Some(p) => {
+                let d = p
+                    .cast::<PyDict>()
+                    .map_err(|_| badly_defined(py, &name, "params must be a dict"))?;
+                Some(
+                    to_table(d, &format!("controller.{name}"))
+                        .map_err(|e| badly_defined(py, &name, e.value(py)))?,
+                )
             }
-            _ => None,
+            None => None,
         };
-        let rate = match obj.getattr("rate") {
-            Ok(r) if !r.is_none() => {
-                let (key, symbol, lo, hi): (String, String, f64, f64) = r.extract().map_err(|_| {
-                    PyTypeError::new_err(format!(
-                        "controller `{name}`: rate must be (key, symbol, lo, hi), a key of params"
-                    ))
-                })?;
-                if !(lo > 0.0 && hi > lo) {
-                    return Err(PyValueError::new_err(format!(
-                        "controller `{name}`: rate range must have 0 < lo < hi, got [{lo}, {hi}]"
-                    )));
+        let rate = match optional(obj, "rate", &name)? {
+            Some(r) => {
+                let (key, symbol, lo, hi): (String, String, f64, f64) =
+                    r.extract().map_err(|_| {
+                        badly_defined(py, &name, "rate must be (key, symbol, lo, hi), a key of params")
+                    })?;
+                let rate = RateSpec::new(&[key.as_str()], &symbol, lo, hi);
+                rate.check(&name).map_err(|m| controller_error(py, m, &name, None, None))?;
+                match params.as_ref().and_then(|t| number_at(t, &key)) {
+                    Some(_) => Some(rate),
+                    None => {
+                        return Err(badly_defined(
+                            py,
+                            &name,
+                            format!(
+                                "rate: its key `{key}` must be a number of params (params has {})",
+                                params
+                                    .as_ref()
+                                    .map(|t| t.keys().cloned().collect::<Vec<_>>().join(", "))
+                                    .filter(|k| !k.is_empty())
+                                    .unwrap_or_else(|| "no keys".into())
+                            ),
+                        ));
+                    }
                 }
-                Some(RateSpec::new(&[key.as_str()], &symbol, lo, hi))
             }
-            _ => None,
+            None => None,
         };
-        let phi_unit: Option<String> = match obj.getattr("phi_unit") {
-            Ok(u) if !u.is_none() => Some(u.extract().map_err(|_| {
-                PyTypeError::new_err(format!("controller `{name}`: phi_unit must be a string"))
-            })?),
-            _ => None,
+        let phi_unit: Option<String> = match optional(obj, "phi_unit", &name)? {
+            Some(u) => Some(
+                u.extract()
+                    .map_err(|_| badly_defined(py, &name, "phi_unit must be a string"))?,
+            ),
+            None => None,
         };
+        let table = params.map(|p| TableSpec::typed_by_defaults(&name, p));
         let build = PyBuild {
             source: obj.clone().unbind(),
-            copies,
             shared: shared.clone(),
             table: table.clone(),
             name: name.clone(),

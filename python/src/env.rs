@@ -18,13 +18,20 @@ use armlab::arm::VecN;
 use armlab::control::{Command, Controller, ControllerId, Sensed};
 use armlab::plant::{ArmId, Plant, PlantView, RapierArm, RapierBatch};
 use armlab::scenario::Scenario as Sc;
-use armlab::sim::{RunConfig, Runner, Step};
+use armlab::sim::{RunConfig, Runner, Step, state_divergence};
 use armlab::trajectory::{Desired, Trajectory};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+
+/// Most arms a vector environment holds: each is a rapier multibody and its runner, some tens
+/// of kB, so 65 536 arms are a few GB.
+pub const MAX_ENVS: usize = 1 << 16;
+
+/// Most rapier worlds (threads) a vector environment spreads its arms over, as `--threads`.
+pub const MAX_THREADS: usize = 1024;
 
 /// Length of an observation of an arm of N links: q, q̇, X_d, Ẋ_d, Ẍ_d.
 pub const fn obs_len(n: usize) -> usize {
@@ -165,12 +172,18 @@ impl<const N: usize> Episode<N> {
                 }
             };
         let e = self.desired.x - task_x(plant);
+        // The state this period ended in may already have diverged: the episode ends on this
+        // step, whose observation shows it, not one step later (issue 28).
+        let diverged = state_divergence(&plant.q(), &plant.qd(), e.norm(), self.runner.max_error_m());
+        if diverged.is_some() {
+            self.over = true;
+        }
         Transition {
             obs,
             reward: -e.norm_squared(),
-            terminated: false,
-            truncated,
-            diverged: None,
+            terminated: diverged.is_some(),
+            truncated: truncated && diverged.is_none(),
+            diverged: diverged.map(|d| d.to_string()),
             t_s: t,
             e_norm_m: e.norm(),
         }
@@ -456,19 +469,22 @@ impl<const N: usize> Many<N> {
         }
     }
 
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> Bound<'py, PyAny> {
+    fn reset<'py>(&mut self, py: Python<'py>, seeds: &[u64]) -> PyResult<Bound<'py, PyAny>> {
         let n = self.at.len();
-        let mut obs = Vec::with_capacity(n * obs_len(N));
-        for i in 0..n {
-            obs.extend_from_slice(
-                self.start(i, seed.map(|s| s.wrapping_add(i as u64)))
-                    .as_slice(),
-            );
+        if seeds.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "seeds: expected one per arm ({n}), got {}",
+                seeds.len()
+            )));
         }
-        Array2::from_shape_vec((n, obs_len(N)), obs)
+        let mut obs = Vec::with_capacity(n * obs_len(N));
+        for (i, &seed) in seeds.iter().enumerate() {
+            obs.extend_from_slice(self.start(i, Some(seed)).as_slice());
+        }
+        Ok(Array2::from_shape_vec((n, obs_len(N)), obs)
             .expect("n rows of an observation")
             .into_pyarray(py)
-            .into_any()
+            .into_any())
     }
 
     fn reset_one<'py>(
@@ -521,22 +537,14 @@ impl<const N: usize> Many<N> {
             return Err(PyRuntimeError::new_err("call reset() first"));
         }
         let worlds = &mut self.worlds;
-        let results: Vec<Vec<Transition>> = py.detach(|| {
-            if worlds.len() == 1 {
-                return vec![worlds[0].step(&taus[0])];
-            }
-            std::thread::scope(|s| {
-                let handles: Vec<_> = worlds
-                    .iter_mut()
-                    .zip(&taus)
-                    .map(|(w, t)| s.spawn(move || w.step(t)))
-                    .collect();
-                handles
-                    .into_iter()
-                    .map(|h| h.join().expect("a world's step does not panic"))
-                    .collect()
-            })
-        });
+        let results: Vec<Vec<Transition>> = crate::work::on_pool(py, "ArmVectorEnv.step", || {
+            use rayon::prelude::*;
+            worlds
+                .par_iter_mut()
+                .zip(&taus)
+                .map(|(w, t)| w.step(t))
+                .collect()
+        })?;
         let mut obs = Vec::with_capacity(n * obs_len(N));
         let (mut rew, mut term, mut trunc) = (
             Vec::with_capacity(n),
@@ -607,8 +615,15 @@ impl VecEnv {
     #[new]
     #[pyo3(signature = (scenario, num_envs, threads=0))]
     fn new(scenario: &crate::Scenario, num_envs: usize, threads: usize) -> PyResult<Self> {
-        if num_envs == 0 {
-            return Err(PyValueError::new_err("num_envs: expected at least 1"));
+        if !(1..=MAX_ENVS).contains(&num_envs) {
+            return Err(PyValueError::new_err(format!(
+                "num_envs: expected 1 to {MAX_ENVS} arms, got {num_envs}"
+            )));
+        }
+        if threads > MAX_THREADS {
+            return Err(PyValueError::new_err(format!(
+                "threads: expected 0 (one world per core) to {MAX_THREADS}, got {threads}"
+            )));
         }
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let lanes = if threads == 0 { cores } else { threads }.min(num_envs);
@@ -632,11 +647,10 @@ impl VecEnv {
         on_links!(&self.inner, |m| m.worlds.len())
     }
 
-    /// Start every arm's episode (arm i seeded with `seed + i` when a seed is given): the
-    /// observations, (num_envs, 5N).
-    #[pyo3(signature = (seed=None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> Bound<'py, PyAny> {
-        on_links!(&mut self.inner, |m| m.reset(py, seed))
+    /// Start every arm's episode, arm i seeded with `seeds[i]`: the observations,
+    /// (num_envs, 5N).
+    fn reset<'py>(&mut self, py: Python<'py>, seeds: Vec<u64>) -> PyResult<Bound<'py, PyAny>> {
+        on_links!(&mut self.inner, |m| m.reset(py, &seeds))
     }
 
     /// Arm `i` alone back to the start of its episode (seeded with `seed` when given): its

@@ -7,7 +7,7 @@
 
 use armlab::arm::{Arm, MatN, Singularity, VecN};
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -29,28 +29,14 @@ pub(crate) fn mat<'py, const N: usize>(py: Python<'py>, m: &MatN<N>) -> Bound<'p
         .into_any()
 }
 
-/// Read an N-vector argument (a NumPy array or any sequence of numbers); `what` names it in the
-/// error (written only then, so that a caller in the control loop formats nothing).
+/// Read an N-vector argument (a NumPy array of any real dtype and strides, or any sequence of
+/// real numbers); `what` names it in the error (written only then, so that a caller in the
+/// control loop formats nothing).
 pub(crate) fn vec_arg<const N: usize>(
     v: &Bound<'_, PyAny>,
     what: impl std::fmt::Display,
 ) -> PyResult<VecN<N>> {
-    let values: Vec<f64> = match v.extract::<PyReadonlyArray1<'_, f64>>() {
-        Ok(a) => a.as_slice()?.to_vec(),
-        Err(_) => {
-            let np = v.py().import("numpy")?;
-            let a = np.call_method1("asarray", (v, np.getattr("float64")?))?;
-            let shape: Vec<usize> = a.getattr("shape")?.extract()?;
-            if shape.len() != 1 {
-                return Err(PyValueError::new_err(format!(
-                    "{what}: expected an array of shape ({N},), got shape {shape:?}"
-                )));
-            }
-            a.extract::<PyReadonlyArray1<'_, f64>>()?
-                .as_slice()?
-                .to_vec()
-        }
-    };
+    let values = crate::convert::reals_1d(v, &what)?;
     if values.len() != N {
         return Err(PyValueError::new_err(format!(
             "{what}: expected an array of shape ({N},), got shape ({},)",
@@ -216,6 +202,17 @@ impl Model {
             let c = a.cartesian(&q, &qd, &self.sing);
             Ok((mat(py, &c.d_star), vec(py, &c.h_star)))
         })
+    }
+
+    /// A model cannot change: a copy is itself (so that a controller holding one can be copied
+    /// for each run).
+    fn __copy__(slf: Py<Self>) -> Py<Self> {
+        slf
+    }
+
+    /// As `__copy__`.
+    fn __deepcopy__(slf: Py<Self>, _memo: &Bound<'_, PyAny>) -> Py<Self> {
+        slf
     }
 
     fn __repr__(&self) -> String {

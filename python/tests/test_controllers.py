@@ -48,8 +48,9 @@ def test_every_run_of_a_multi_run_command_gets_its_own_copy(paper):
     sc = armlab.load_scenario(set=SHORT)
     armlab.compare(sc, [pd])
     assert not hasattr(pd, "calls"), "compare ran the caller's object instead of a copy"
-    armlab.run(sc, pd)
-    assert pd.calls == 400  # 4 s at T = 10 ms: one call per control instant
+    run = armlab.run(sc, pd)
+    assert not hasattr(pd, "calls"), "run ran the caller's object instead of a copy"
+    assert run.controller is not pd and run.controller.calls == 400  # one call per instant at T = 10 ms
     assert pd.params == {"kp": 3000.0, "kd": 300.0}
 
 
@@ -101,8 +102,8 @@ def test_margins_refuses_a_controller_without_a_rate(short_suite, paper):
 
 def test_a_learning_python_controller_reports_its_command_as_a_builtin_does(paper):
     kp, kd = paper.gains()
-    ctl = IntegralCT(kp, kd, paper.control_period_s)
-    run = armlab.run(paper, ctl)
+    run = armlab.run(paper, IntegralCT(kp, kd, paper.control_period_s))
+    ctl = run.controller
     assert len(ctl.trace) == len(run.t) == 800
     # U, F, Φ, v and τ of every instant are what the controller returned, bit for bit.
     for k in ["tau", "u", "f", "phi", "v"]:
@@ -120,9 +121,8 @@ def test_a_learning_python_controller_reports_its_command_as_a_builtin_does(pape
 
 def test_a_parameter_norm_past_the_bound_stops_the_run_as_a_divergence(paper):
     kp, kd = paper.gains()
-    ctl = IntegralCT(kp, kd, paper.control_period_s, l1_after=1.0)
-    run = armlab.run(paper, ctl)
-    assert run.summary["diverged"] and run.t[-1] == 1.0 and len(ctl.trace) == 101
+    run = armlab.run(paper, IntegralCT(kp, kd, paper.control_period_s, l1_after=1.0))
+    assert run.summary["diverged"] and run.t[-1] == 1.0 and len(run.controller.trace) == 101
     assert run.events == [{"t": 1.0, "kind": "diverged", "detail": "adapted parameters Σ|w| = 2.000e6 passed 1e6"}]
 
 

@@ -65,8 +65,11 @@ class NaN(PDGravity):
 
 def test_an_exception_stops_the_run_and_the_log_is_finalised(tmp_path):
     path = tmp_path / "x.mcap"
-    with pytest.raises(ZeroDivisionError, match="the user's bug at t = 1"):
+    with pytest.raises(armlab.ControllerError, match="controller `raises` at t = 1 s: control.. raised ZeroDivisionError: the user's bug at t = 1") as e:
         armlab.run(armlab.load_scenario(set=SHORT), Raises(), out=path)
+    # The controller's own exception is the cause; its name and the instant are attributes.
+    assert isinstance(e.value.__cause__, ZeroDivisionError)
+    assert (e.value.controller, e.value.t) == ("raises", 1.0)
     # The log is complete and valid: its summary says the run diverged at t = 1 s with the message.
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
@@ -75,23 +78,27 @@ def test_an_exception_stops_the_run_and_the_log_is_finalised(tmp_path):
     assert len(log["/arm/joint_state"]) == 101  # t = 0 … 1 s
     last = log["/events"][-1]
     assert (last.t, last.kind) == (1.0, "diverged")
-    assert "the controller failed: ZeroDivisionError: the user's bug at t = 1" in last.detail
+    assert "the controller failed: controller `raises` at t = 1 s: control() raised ZeroDivisionError: the user's bug at t = 1" in last.detail
     assert not list(tmp_path.glob("*.partial"))
 
 
 def test_an_exception_in_a_suite_stops_it_and_is_raised(short_suite):
-    with pytest.raises(ZeroDivisionError):
+    with pytest.raises(armlab.ControllerError) as e:
         armlab.robustness(short_suite, ["ct", Raises()], set=SHORT)
-    with pytest.raises(ZeroDivisionError):
+    assert isinstance(e.value.__cause__, ZeroDivisionError)
+    with pytest.raises(armlab.ControllerError) as e:
         armlab.compare(armlab.load_scenario(set=SHORT), [Raises(), "u"])
+    assert isinstance(e.value.__cause__, ZeroDivisionError) and e.value.controller == "raises"
 
 
-def test_a_wrong_shape_or_nan_torque_is_a_clear_error():
+def test_a_wrong_shape_is_a_clear_error_and_a_nan_torque_a_divergence():
     sc = armlab.load_scenario(set=SHORT)
-    with pytest.raises(ValueError, match=r"controller `shape` at t = 0 s: control\(\) returned: expected an array of shape \(2,\), got shape \(3,\)"):
+    with pytest.raises(armlab.ControllerError, match=r"controller `shape` at t = 0 s: control\(\) returned: expected an array of shape \(2,\), got shape \(3,\)"):
         armlab.run(sc, Shape())
-    with pytest.raises(ValueError, match=r"controller `nan` at t = 0.51 s: control\(\) returned a torque that is not finite"):
-        armlab.run(sc, NaN())
+    # A NaN torque diverges the run at that instant, as a built-in's does (issue 28).
+    run = armlab.run(sc, NaN())
+    assert run.summary["diverged"] and run.t[-1] == pytest.approx(0.51)
+    assert run.events[-1]["kind"] == "diverged" and "not finite" in run.events[-1]["detail"]
 
 
 class DictCommand(PDGravity):
@@ -113,15 +120,15 @@ class NoTau(PDGravity):
 
 def test_a_command_dict_is_checked_key_by_key():
     sc = armlab.load_scenario(set=SHORT)
-    with pytest.raises(ValueError, match=r"controller `dict` at t = 0 s: control\(\) returned a dict with the key `phii`; expected `tau` and any of u, f, phi, v"):
+    with pytest.raises(armlab.ControllerError, match=r"controller `dict` at t = 0 s: control\(\) returned a dict with the key `phii`; expected `tau` and any of u, f, phi, v"):
         armlab.run(sc, DictCommand(phii=np.zeros(2)))
-    with pytest.raises(ValueError, match=r'control\(\)\["phi"\]: expected an array of shape \(2,\), got shape \(3,\)'):
+    with pytest.raises(armlab.ControllerError, match=r'control\(\)\["phi"\]: expected an array of shape \(2,\), got shape \(3,\)'):
         armlab.run(sc, DictCommand(phi=np.zeros(3)))
-    with pytest.raises(ValueError, match=r'control\(\)\["param_l1"\]: expected Σ\|w\| ≥ 0, got -1'):
+    with pytest.raises(armlab.ControllerError, match=r'control\(\)\["param_l1"\]: expected Σ\|w\| ≥ 0, got -1'):
         armlab.run(sc, DictCommand(param_l1=-1.0))
-    with pytest.raises(ValueError, match=r'control\(\)\["singular"\]: expected a bool'):
+    with pytest.raises(armlab.ControllerError, match=r'control\(\)\["singular"\]: expected a bool'):
         armlab.run(sc, DictCommand(singular="yes"))
-    with pytest.raises(ValueError, match=r"controller `no_tau` at t = 0 s: control\(\) returned a dict without `tau`"):
+    with pytest.raises(armlab.ControllerError, match=r"controller `no_tau` at t = 0 s: control\(\) returned a dict without `tau`"):
         armlab.run(sc, NoTau())
     # A dict of the torque alone is the torque: the same run as returning the array.
     alone = armlab.run(sc, DictCommand()).summary

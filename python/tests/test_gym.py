@@ -92,10 +92,13 @@ def test_the_vector_env_gives_each_arm_what_a_lone_env_gives(arm):
             o, r, te, tr, _ = e.step(acts[i])
             assert np.array_equal(obs[i], o) and rew[i] == r and term[i] == te and trunc[i] == tr
     assert trunc.all()
-    # Next-step autoreset: every arm starts again, reward 0.
+    # Next-step autoreset: every arm starts a new episode, reward 0, each drawing its seed from
+    # its own np_random as a lone env's unseeded reset() does (so the noise differs from the
+    # first episode's, and from arm to arm).
     obs2, rew2, term2, trunc2, _ = venv.step(np.zeros((n, links)))
-    np.testing.assert_array_equal(obs2, np.stack([ArmEnv(sc).reset()[0]] * n))
+    np.testing.assert_array_equal(obs2, np.stack([e.reset()[0] for e in lone]))
     assert (rew2 == 0).all() and not term2.any() and not trunc2.any()
+    assert not np.array_equal(obs2[0, :4], lone_obs[0][:4])
 
 
 def test_a_payload_event_happens_inside_the_episode():

@@ -76,7 +76,7 @@ def test_a_learning_controller_on_three_links_is_logged(tmp_path, three_link):
     ctl_msgs = read(path)["/controller"]
     for field in ["phi", "v", "u", "f"]:
         np.testing.assert_array_equal(getattr(run, field), column(ctl_msgs, field), err_msg=field)
-        np.testing.assert_array_equal(getattr(run, field), [c[field] for c in ctl.trace], err_msg=field)
+        np.testing.assert_array_equal(getattr(run, field), [c[field] for c in run.controller.trace], err_msg=field)
     ct = armlab.run(three_link, "ct").summary
     assert run.summary["rms_error_late_m"] < ct["rms_error_late_m"] / 10
 

@@ -178,12 +178,13 @@ impl Registry {
     /// registered controller, and every controller of `runs` can run on it. `file` names the
     /// scenario in errors.
     pub fn check(&self, sc: &Scenario, file: &str, runs: &[Arc<ControllerSpec>]) -> Result<()> {
+        self.check_known(sc, file)?;
         for key in sc.controller.tables.keys() {
-            let Some(owner) = self
+            let owned = self
                 .specs
                 .iter()
-                .find(|s| s.table().is_some_and(|t| t.key() == key))
-            else {
+                .any(|s| s.table().is_some_and(|t| t.key() == key));
+            if !owned {
                 let mut known: Vec<&str> = self
                     .specs
                     .iter()
@@ -201,9 +202,7 @@ impl Registry {
                         ),
                     ),
                 ));
-            };
-            let table = owner.table().expect("found by its table");
-            table.check(sc).map_err(|b| sc.bad_input(file, &b))?;
+            }
         }
         let own = self.get(&sc.controller.scheme).ok_or_else(|| {
             sc.bad_input(
@@ -221,6 +220,28 @@ impl Registry {
         })?;
         for s in std::iter::once(own).chain(runs) {
             s.check(sc).map_err(|b| sc.bad_input(file, &b))?;
+        }
+        Ok(())
+    }
+
+    /// Check what of `sc` the controllers of this registry own, and only that: each
+    /// `[controller.*]` table one of them owns, by its code, and the scenario's own controller
+    /// if it is one of them. A table or a `controller.scheme` that names no controller here is
+    /// left for a registry that has it ([`Registry::check`] refuses them): how a scenario is
+    /// checked before the controllers that will run on it are known (the Python bindings, whose
+    /// users register theirs with each call).
+    pub fn check_known(&self, sc: &Scenario, file: &str) -> Result<()> {
+        for key in sc.controller.tables.keys() {
+            let owner = self
+                .specs
+                .iter()
+                .find_map(|s| s.table().filter(|t| t.key() == key));
+            if let Some(table) = owner {
+                table.check(sc).map_err(|b| sc.bad_input(file, &b))?;
+            }
+        }
+        if let Some(own) = self.get(&sc.controller.scheme) {
+            own.check(sc).map_err(|b| sc.bad_input(file, &b))?;
         }
         Ok(())
     }

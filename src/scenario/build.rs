@@ -150,6 +150,16 @@ impl Scenario {
         VecN::from(Self::per_link::<N>(&self.arm.q0_rad))
     }
 
+    /// The actuator limit of each joint, in N·m (∞ where the scenario sets none).
+    pub fn torque_limits<const N: usize>(&self) -> VecN<N> {
+        VecN::from(
+            self.io
+                .torque_limit_nm
+                .as_deref()
+                .map_or([f64::INFINITY; N], Self::per_link::<N>),
+        )
+    }
+
     /// The runner's settings for a run of `controller`.
     pub fn run_config<const N: usize>(&self, controller: ControllerId) -> RunConfig<N> {
         let arm = self.true_arm::<N>();
@@ -214,12 +224,7 @@ impl Scenario {
             },
             events,
             io: Io {
-                torque_limit_nm: VecN::from(
-                    self.io
-                        .torque_limit_nm
-                        .as_deref()
-                        .map_or([f64::INFINITY; N], Self::per_link::<N>),
-                ),
+                torque_limit_nm: self.torque_limits::<N>(),
                 delay_periods: self.io.delay_periods,
                 q_noise_rad: self.io.q_noise_rad,
                 qd_noise_radps: self.io.qd_noise_radps,

@@ -16,5 +16,5 @@ pub mod sink;
 pub use event::{Divergence, Event, EventKind, RunEvent, bounds};
 pub use io::{Io, IoState};
 pub use metrics::{CONVERGE_THRESHOLD_M, Metrics, Summary};
-pub use runner::{Outcome, RunConfig, Runner, Step, Timing, run};
+pub use runner::{Outcome, RunConfig, Runner, Step, Timing, run, state_divergence};
 pub use sink::{Record, Recorder, Sink};

@@ -84,6 +84,20 @@ fn task_state<const N: usize>(
     (pick(p, q.sum()), pick(v, qd.sum()))
 }
 
+/// Why the state alone (before any command is known) counts as diverged, if it does: the
+/// tracking error past `max_error_m`, a non-finite joint state, or a joint rate past
+/// [`bounds::MAX_JOINT_RATE_RADPS`]. What [`Runner::act`] would find first at the instant that
+/// opens on this state, whatever the command.
+pub fn state_divergence<const N: usize>(
+    q: &VecN<N>,
+    qd: &VecN<N>,
+    e_norm: f64,
+    max_error_m: f64,
+) -> Option<Divergence> {
+    let none = Command::torque(VecN::zeros());
+    divergence(q, qd, &none, e_norm, max_error_m)
+}
+
 /// Why a state counts as diverged, if it does.
 fn divergence<const N: usize>(
     q: &VecN<N>,
@@ -187,6 +201,11 @@ impl<const N: usize> Runner<N> {
     /// Time of the next control instant, in s.
     pub fn time_s(&self) -> f64 {
         self.k as f64 * self.cfg.timing.control_period_s
+    }
+
+    /// ‖E‖ past which the run counts as diverged, in m.
+    pub fn max_error_m(&self) -> f64 {
+        self.cfg.max_error_m
     }
 
     /// Physics steps taken so far.
