@@ -3,7 +3,7 @@
 //! beside the built-in controllers.
 //!
 //! `cargo run --release --example custom_controller` prints both tables (about a minute and a
-//! half on two cores; `-- --quick` runs 4 s scenarios and a coarse scan instead).
+//! half on two cores; `-- --quick` runs 10 s scenarios and a coarse scan instead).
 //!
 //! The law, on the controller's (wrong) model, with E = X_d − X and the sliding variable
 //! s = Ė + Λ E:

@@ -93,7 +93,10 @@ fn edit_distance(a: &str, b: &str) -> usize {
 /// The one of `candidates` that `word` is most likely a typo of: the nearest by edit distance,
 /// if it is within a third of the word's length (at least 1, at most 3) and nearer than any
 /// other.
-pub fn did_you_mean<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+pub fn did_you_mean<'a>(
+    word: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
     let limit = (word.chars().count() / 3).clamp(1, 3);
     let mut best: Option<(usize, &str)> = None;
     let mut tie = false;
@@ -147,19 +150,33 @@ mod tests {
         assert_eq!(did_you_mean("durration_s", keys), Some("duration_s"));
         assert_eq!(did_you_mean("physics_dt", keys), Some("physics_dt_s"));
         assert_eq!(did_you_mean("colour", keys), None);
-        assert_eq!(did_you_mean("kq", ["kp", "kd"]), None, "a tie names neither");
+        assert_eq!(
+            did_you_mean("kq", ["kp", "kd"]),
+            None,
+            "a tie names neither"
+        );
         assert_eq!(did_you_mean("kpp", ["kp", "kd"]), Some("kp"));
         assert_eq!(
-            with_suggestion("unknown field `durration_s`, expected one of `duration_s`, `control_period_s`"),
+            with_suggestion(
+                "unknown field `durration_s`, expected one of `duration_s`, `control_period_s`"
+            ),
             "unknown field `durration_s`, expected one of `duration_s`, `control_period_s` (did you mean `duration_s`?)"
         );
         assert_eq!(
-            with_suggestion("unknown variant `cirle`, expected one of `joint_sines`, `circle`, `min_jerk`"),
+            with_suggestion(
+                "unknown variant `cirle`, expected one of `joint_sines`, `circle`, `min_jerk`"
+            ),
             "unknown variant `cirle`, expected one of `joint_sines`, `circle`, `min_jerk` (did you mean `circle`?)"
         );
-        assert_eq!(with_suggestion("invalid type: string"), "invalid type: string");
+        assert_eq!(
+            with_suggestion("invalid type: string"),
+            "invalid type: string"
+        );
         assert_eq!(clip("short"), "short");
         let long = "x".repeat(1000);
-        assert_eq!(clip(&long), format!("{}… (880 more characters)", "x".repeat(120)));
+        assert_eq!(
+            clip(&long),
+            format!("{}… (880 more characters)", "x".repeat(120))
+        );
     }
 }

@@ -152,10 +152,9 @@ fn robustness_matrix_every_scheme_beats_ct_on_the_smooth_effects() {
 
 #[test]
 fn a_three_link_fragment_on_the_two_link_suite_is_told_which_suite_to_use() {
-    let with = armlab::scenario::load::overrides_from(std::path::Path::new(
-        "scenarios/three_link.toml",
-    ))
-    .unwrap();
+    let with =
+        armlab::scenario::load::overrides_from(std::path::Path::new("scenarios/three_link.toml"))
+            .unwrap();
     let msg = armlab::experiment::robustness::load_suite(
         std::path::Path::new("scenarios/robustness"),
         &with,

@@ -589,7 +589,10 @@ fn a_with_fragment_is_applied_as_a_whole_table_as_a_base_is() {
         .unwrap_err()
         .to_string();
     assert!(
-        msg.starts_with(&format!("{}:4:1: key `trajectory.radius_m`", frag.display())),
+        msg.starts_with(&format!(
+            "{}:4:1: key `trajectory.radius_m`",
+            frag.display()
+        )),
         "{msg}"
     );
 }
@@ -600,7 +603,10 @@ fn a_long_set_value_is_clipped_in_the_message() {
     let values = vec!["0.1"; 100_000].join(",");
     let msg = refuse(PAPER_TOML, &[&format!("arm.q0_rad=[{values}]")]);
     assert!(msg.len() < 600, "{} bytes: {}", msg.len(), &msg[..300]);
-    assert!(msg.contains("key `arm.q0_rad`") && msg.contains("more characters"), "{msg}");
+    assert!(
+        msg.contains("key `arm.q0_rad`") && msg.contains("more characters"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -622,11 +628,24 @@ fn an_error_inside_an_event_or_the_trajectory_names_the_key_and_its_line() {
     let line = text.lines().position(|l| l.starts_with("mass_kg")).unwrap() + 1;
     let msg = refuse(&text, &[]);
     assert!(
-        msg.starts_with(&format!("bad.toml:{line}:1: key `events[0].mass_kg`: invalid type")),
+        msg.starts_with(&format!(
+            "bad.toml:{line}:1: key `events[0].mass_kg`: invalid type"
+        )),
         "{msg}"
     );
-    let msg = refuse(PAPER_TOML, &["trajectory.kind=\"circle\"", "trajectory.center_m=[1.0, 0.5]", "trajectory.radius_m=\"big\"", "trajectory.period_s=4.0"]);
-    assert!(msg.contains("key `trajectory.radius_m`: invalid type"), "{msg}");
+    let msg = refuse(
+        PAPER_TOML,
+        &[
+            "trajectory.kind=\"circle\"",
+            "trajectory.center_m=[1.0, 0.5]",
+            "trajectory.radius_m=\"big\"",
+            "trajectory.period_s=4.0",
+        ],
+    );
+    assert!(
+        msg.contains("key `trajectory.radius_m`: invalid type"),
+        "{msg}"
+    );
     // A missing key is named as serde names it; a typo gets a "did you mean".
     let msg = refuse(PAPER_TOML, &["timing.durration_s=1.0"]);
     assert!(msg.contains("(did you mean `duration_s`?)"), "{msg}");

@@ -464,7 +464,9 @@ fn a_panic_in_one_case_fails_the_call_with_its_message_on_every_path() {
             Ok(Box::new(Panicky(MyCt::new(sc))))
         }))
         .unwrap();
-    let picked = reg.pick(&["ct".into(), "panicky".into(), "u".into()]).unwrap();
+    let picked = reg
+        .pick(&["ct".into(), "panicky".into(), "u".into()])
+        .unwrap();
     let cases = armlab::experiment::every_controller(&sc, &picked);
     for batch in [1, 0] {
         let par = Parallel {

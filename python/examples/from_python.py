@@ -1,5 +1,12 @@
 """A controller of your own, in Python, in armlab's Rust loop: its robustness table beside the
-built-ins, and a Matplotlib figure of its run on the paper scenario."""
+built-ins, and a Matplotlib figure of its run on the paper scenario.
+
+Needs Matplotlib (`pip install "./python[examples]"`). Writes the figure to the path given as
+its argument, or to from_python.png in the temporary folder."""
+
+import sys
+import tempfile
+from pathlib import Path
 
 import matplotlib
 
@@ -50,5 +57,6 @@ for name, run in runs.items():
 err.set(xlabel="time t (s)", ylabel="‖E‖ (m)", title="tracking error on the paper scenario")
 err.legend(fontsize=8)
 fig.tight_layout()
-fig.savefig("from_python.png", dpi=110)
-print("wrote from_python.png")
+out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.gettempdir()) / "from_python.png"
+fig.savefig(out, dpi=110)
+print(f"wrote {out}")

@@ -241,7 +241,12 @@ fn run_n<const N: usize>(
     let logged = out.is_some();
     let result = interruptible(py, "armlab.run", shared.stop(), || {
         let mut file = match &out {
-            Some(p) => Some(McapSink::create_with(p, sc, spec.id(), LogOptions::default())?),
+            Some(p) => Some(McapSink::create_with(
+                p,
+                sc,
+                spec.id(),
+                LogOptions::default(),
+            )?),
             None => None,
         };
         let mut sinks: Vec<&mut dyn Sink<N>> = vec![&mut rec];

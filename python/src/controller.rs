@@ -283,14 +283,11 @@ fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Com
     let dict = match out.cast::<PyDict>() {
         Ok(d) => d,
         Err(_) if is_mapping(out)? => {
-            converted = PyDict::new(out.py());
-            converted.update(&out.call_method0("items")?.cast_into()?).or_else(|_| {
-                for kv in out.call_method0("items")?.try_iter()? {
-                    let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = kv?.extract()?;
-                    converted.set_item(k, v)?;
-                }
-                PyResult::Ok(())
-            })?;
+            converted = out
+                .py()
+                .get_type::<PyDict>()
+                .call1((out,))?
+                .cast_into::<PyDict>()?;
             &converted
         }
         Err(_) => return Ok(Command::torque(vec_arg(out, Returned(what, None))?)),
@@ -313,7 +310,10 @@ fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Com
         .ok_or_else(|| PyValueError::new_err(format!("{what} returned a dict without `tau`")))?;
     let zero = |k: &str| part(k).map(|v| v.unwrap_or_else(VecN::zeros));
     let param_l1 = match dict.get_item("param_l1")? {
-        Some(v) if v.is_instance_of::<pyo3::types::PyBool>() || v.is_instance_of::<pyo3::types::PyString>() => {
+        Some(v)
+            if v.is_instance_of::<pyo3::types::PyBool>()
+                || v.is_instance_of::<pyo3::types::PyString>() =>
+        {
             return Err(PyValueError::new_err(format!(
                 "{what}[\"param_l1\"]: expected a number (Σ|w|), got {}",
                 type_name(&v)
@@ -436,11 +436,7 @@ impl BuildAnyLinks for PyBuild {
     fn build<const N: usize>(&self, sc: &Scenario) -> armlab::Result<Built<N>> {
         Python::attach(|py| {
             let obj = self.object(py, sc).map_err(|e| {
-                let msg = e
-                    .value(py)
-                    .str()
-                    .map(|m| m.to_string())
-                    .unwrap_or_default();
+                let msg = e.value(py).str().map(|m| m.to_string()).unwrap_or_default();
                 self.shared.fail(e);
                 armlab::Error::input(msg)
             })?;
@@ -565,10 +561,15 @@ impl PySpec {
             Some(r) => {
                 let (key, symbol, lo, hi): (String, String, f64, f64) =
                     r.extract().map_err(|_| {
-                        badly_defined(py, &name, "rate must be (key, symbol, lo, hi), a key of params")
+                        badly_defined(
+                            py,
+                            &name,
+                            "rate must be (key, symbol, lo, hi), a key of params",
+                        )
                     })?;
                 let rate = RateSpec::new(&[key.as_str()], &symbol, lo, hi);
-                rate.check(&name).map_err(|m| controller_error(py, m, &name, None, None))?;
+                rate.check(&name)
+                    .map_err(|m| controller_error(py, m, &name, None, None))?;
                 match params.as_ref().and_then(|t| number_at(t, &key)) {
                     Some(_) => Some(rate),
                     None => {

@@ -37,8 +37,15 @@ pub fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
         Some(l.iter().collect())
     } else if let Ok(t) = v.cast::<PyTuple>() {
         Some(t.iter().collect())
-    } else if v.is_instance_of::<PyArrayDyn<f64>>() || v.hasattr("__array__")? && v.hasattr("tolist")? {
-        Some(v.call_method0("tolist")?.cast_into::<PyList>()?.iter().collect())
+    } else if v.is_instance_of::<PyArrayDyn<f64>>()
+        || v.hasattr("__array__")? && v.hasattr("tolist")?
+    {
+        Some(
+            v.call_method0("tolist")?
+                .cast_into::<PyList>()?
+                .iter()
+                .collect(),
+        )
     } else {
         None
     };
@@ -60,10 +67,7 @@ pub fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
 /// importing NumPy for a value that is not one of its scalars.
 fn is_numpy(v: &Bound<'_, PyAny>, kind: &str) -> bool {
     let ty = v.get_type();
-    let from_numpy = ty
-        .module()
-        .map(|m| m.to_string() == "numpy")
-        .unwrap_or(false);
+    let from_numpy = ty.module().map(|m| m == "numpy").unwrap_or(false);
     from_numpy
         && v.py()
             .import("numpy")
@@ -160,14 +164,17 @@ pub fn real_array<'py>(
             "U" | "S" => "strings".to_string(),
             "c" => "complex numbers".to_string(),
             "b" => "booleans".to_string(),
-            _ => format!("{} (an array of {})", type_name(v), a.getattr("dtype")?.str()?),
+            _ => format!(
+                "{} (an array of {})",
+                type_name(v),
+                a.getattr("dtype")?.str()?
+            ),
         };
         return Err(PyValueError::new_err(format!(
             "{what}: expected real numbers (integers or floats), got {got}"
         )));
     }
-    Ok(a
-        .call_method1("astype", (np.getattr("float64")?,))?
+    Ok(a.call_method1("astype", (np.getattr("float64")?,))?
         .cast_into::<PyArrayDyn<f64>>()?)
 }
 

@@ -174,7 +174,8 @@ impl<const N: usize> Episode<N> {
         let e = self.desired.x - task_x(plant);
         // The state this period ended in may already have diverged: the episode ends on this
         // step, whose observation shows it, not one step later (issue 28).
-        let diverged = state_divergence(&plant.q(), &plant.qd(), e.norm(), self.runner.max_error_m());
+        let diverged =
+            state_divergence(&plant.q(), &plant.qd(), e.norm(), self.runner.max_error_m());
         if diverged.is_some() {
             self.over = true;
         }

@@ -139,14 +139,16 @@ impl Scenario {
     }
 
     /// Pickled as its TOML text (for `multiprocessing` with the `spawn` start method).
-    fn __reduce__<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, (String, Option<PathBuf>))> {
-        let f = py.import("armlab._native")?.getattr("_scenario_from_toml")?;
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py>> {
+        let f = py
+            .import("armlab._native")?
+            .getattr("_scenario_from_toml")?;
         Ok((f, (self.sc.to_toml(), self.file.clone())))
     }
 }
+
+/// How a scenario pickles: the function that rebuilds it, and its arguments (TOML, file).
+type Reduced<'py> = (Bound<'py, PyAny>, (String, Option<PathBuf>));
 
 /// A scenario from its whole TOML text (as `Scenario.to_toml` writes it), read from `file`:
 /// how a pickled scenario is rebuilt.
@@ -155,7 +157,9 @@ impl Scenario {
 fn _scenario_from_toml(py: Python<'_>, text: &str, file: Option<PathBuf>) -> PyResult<Scenario> {
     let name = file
         .as_ref()
-        .map_or(armlab::scenario::PAPER_NAME.to_string(), |p| p.display().to_string());
+        .map_or(armlab::scenario::PAPER_NAME.to_string(), |p| {
+            p.display().to_string()
+        });
     let sc = Sc::parse(text, &name, &[]).map_err(|e| py_err(py, e))?;
     Registry::builtin()
         .check_known(&sc, &name)
@@ -171,7 +175,11 @@ fn _scenario_from_toml(py: Python<'_>, text: &str, file: Option<PathBuf>) -> PyR
 /// `compare`, the suites), with the same message.
 #[pyfunction]
 #[pyo3(signature = (path=None, overrides=Vec::new()))]
-fn load_scenario(py: Python<'_>, path: Option<PathBuf>, overrides: Vec<String>) -> PyResult<Scenario> {
+fn load_scenario(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    overrides: Vec<String>,
+) -> PyResult<Scenario> {
     let (sc, file) = match &path {
         Some(p) => (Sc::load(p, &overrides), p.display().to_string()),
         None => (

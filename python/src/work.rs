@@ -133,7 +133,11 @@ pub fn interruptible<T: Send>(
 
 /// Run `work` on armlab's pool from Python's thread with the GIL released (a step of a vector
 /// environment: short, so not watched for signals); a panic is an `ArmlabError`.
-pub fn on_pool<T: Send>(py: Python<'_>, what: &str, work: impl FnOnce() -> T + Send) -> PyResult<T> {
+pub fn on_pool<T: Send>(
+    py: Python<'_>,
+    what: &str,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
     not_reentrant(py, what)?;
     py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| pool().install(work))))
         .map_err(|payload| panicked(py, &armlab::experiment::panic_message(payload.as_ref())))

@@ -307,7 +307,8 @@ pub enum Command {
         /// Simulated seconds.
         seconds: f64,
     },
-    /// The working interval of η of every NN scheme on every scenario of a suite, and its margin.
+    /// The working interval of every learning controller's rate (η, γ, f or a user's) on every
+    /// scenario of a suite, and its margin.
     Margins(MarginsArgs),
     /// Choose one learning rate η per learning controller (the NN schemes, adaptive, lewis and any
     /// other with a rate) for a whole suite, with a margin to the stability edge.

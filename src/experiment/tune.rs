@@ -509,7 +509,17 @@ pub(crate) mod tests {
         // top of the grid (100 000 for a user's rate) and "best of the grid: 100".
         let all_diverge: Vec<Margin> = ["a", "b"]
             .iter()
-            .map(|n| scan(n, &[(0.1, INF, false), (0.2, INF, false), (0.4, INF, false), (0.8, INF, false)]))
+            .map(|n| {
+                scan(
+                    n,
+                    &[
+                        (0.1, INF, false),
+                        (0.2, INF, false),
+                        (0.4, INF, false),
+                        (0.8, INF, false),
+                    ],
+                )
+            })
             .collect();
         for objective in [Objective::Worst, Objective::Median, Objective::Regret] {
             let c = &tune(&all_diverge, &opts(), objective, 2.0)[0];
@@ -517,9 +527,16 @@ pub(crate) mod tests {
             assert_eq!(c.eta, 0.1, "the base's own rate, not 0.8");
             assert_eq!(c.grid_best, None);
             assert_eq!(c.objective, INF);
-            assert!(c.shortfall().unwrap().contains("NO rate of the grid works on any scenario"));
+            assert!(
+                c.shortfall()
+                    .unwrap()
+                    .contains("NO rate of the grid works on any scenario")
+            );
             let table = crate::output::markdown::tune_table(std::slice::from_ref(c));
-            assert!(table.contains("base's 0.1 (no rate of the grid works anywhere)"), "{table}");
+            assert!(
+                table.contains("base's 0.1 (no rate of the grid works anywhere)"),
+                "{table}"
+            );
             assert!(!table.contains("best of the grid"), "{table}");
         }
     }

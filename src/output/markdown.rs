@@ -190,7 +190,7 @@ pub fn margins_table(m: &[crate::experiment::margins::Margin]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| scenario | scheme | own η | working η | best η | best late RMS (mm) | ct late RMS (mm) | margin | regret |"
+        "| scenario | scheme | own rate | working rate | best rate | best late RMS (mm) | ct late RMS (mm) | margin | regret |"
     );
     let _ = writeln!(s, "|---|---|---:|---|---:|---:|---:|---:|---:|");
     let num = |x: Option<f64>| x.map(crate::text::short).unwrap_or_else(|| "—".into());

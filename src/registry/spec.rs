@@ -129,7 +129,10 @@ impl TableSpec {
             } else {
                 format!("{}.{rel}", self.path())
             };
-            Bad::said(key, crate::text::with_suggestion(e.inner().to_string().trim()))
+            Bad::said(
+                key,
+                crate::text::with_suggestion(e.inner().to_string().trim()),
+            )
         })
     }
 

@@ -118,16 +118,33 @@ mod tests {
         let msg = |s: &str| ok(s).unwrap_err();
         let b = msg("kq = 2");
         assert_eq!(b.key, "controller.p.kq");
-        assert!(b.message.contains("unknown key `kq`") && b.message.contains("gains, inner, kp, n, name"), "{}", b.message);
+        assert!(
+            b.message.contains("unknown key `kq`")
+                && b.message.contains("gains, inner, kp, n, name"),
+            "{}",
+            b.message
+        );
         assert!(msg("kpp = 1.0").message.contains("did you mean `kp`?"));
         let b = msg("kp = \"fast\"");
-        assert_eq!((b.key.as_str(), b.message.as_str()), ("controller.p.kp", "expected a number (as its default, 1.0), got a string"));
-        assert_eq!(msg("n = 2.5").message, "expected an integer (as its default, 3), got a number");
+        assert_eq!(
+            (b.key.as_str(), b.message.as_str()),
+            (
+                "controller.p.kp",
+                "expected a number (as its default, 1.0), got a string"
+            )
+        );
+        assert_eq!(
+            msg("n = 2.5").message,
+            "expected an integer (as its default, 3), got a number"
+        );
         assert_eq!(msg("gains = [1.0, \"x\"]").key, "controller.p.gains[1]");
         assert_eq!(msg("[inner]\nj = 1").key, "controller.p.inner.j");
         // An integer where the default is a float is read as that float.
         let mut t = table("kp = 5000\ngains = [1, 2]\nn = 4\n[inner]\nk = 2\n");
         as_types_of(&mut t, &schema);
-        assert_eq!(t, table("kp = 5000.0\ngains = [1.0, 2.0]\nn = 4\n[inner]\nk = 2.0\n"));
+        assert_eq!(
+            t,
+            table("kp = 5000.0\ngains = [1.0, 2.0]\nn = 4\n[inner]\nk = 2.0\n")
+        );
     }
 }

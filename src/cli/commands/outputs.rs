@@ -2,9 +2,9 @@
 
 use super::super::{check_signal, out};
 use crate::error::{Error, Result};
-use crate::output::{Exporter, Json, Markdown};
 pub use crate::output::files::output_file;
 use crate::output::files::writable;
+use crate::output::{Exporter, Json, Markdown};
 use std::path::Path;
 
 /// Print to stdout with a final newline.
