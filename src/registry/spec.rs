@@ -155,6 +155,10 @@ pub struct RateSpec {
     pub lo: f64,
     /// Highest rate of the scan.
     pub hi: f64,
+    /// A key of the controller's table that multiplies its effective step after anything that
+    /// changes it (a step cap, a normalisation); `None` when the rate is the step itself, so
+    /// that scaling the rate scales the step.
+    pub step_scale_key: Option<String>,
 }
 
 impl RateSpec {
@@ -172,6 +176,7 @@ impl RateSpec {
             symbol: symbol.into(),
             lo,
             hi,
+            step_scale_key: None,
         }
     }
 
@@ -199,6 +204,12 @@ impl RateSpec {
             ));
         }
         Ok(())
+    }
+
+    /// With a key that multiplies the effective step (see [`RateSpec::step_scale_key`]).
+    pub fn with_step_scale(mut self, key: &str) -> Self {
+        self.step_scale_key = Some(key.into());
+        self
     }
 }
 
