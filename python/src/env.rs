@@ -1,30 +1,37 @@
 //! The stepping behind `armlab.gym`: one episode is one run of the scenario, with the action
-//! as the controller. Each step completes the control instant the last observation opened
-//! (actuation through the scenario's delay and saturation, the divergence check), holds the
-//! torque over the period's physics steps, and opens the next instant (its events, its sensing).
+//! as the controller, driven through the library's stepping core ([`Runner`]): each step answers
+//! the control instant the last observation opened (actuation through the scenario's delay and
+//! saturation, the divergence check), takes the period's physics steps, and opens the next
+//! instant (its events, its sensing).
 //!
-//! [`Env`] is one arm in a rapier world of its own; [`VecEnv`] is many arms in one
-//! [`RapierBatch`] world, stepped together. Every arm of a batch is bit-identical to the same arm
-//! alone, so a `VecEnv` gives each of its arms exactly what an `Env` gives for the same actions.
+//! [`Arms`] holds the arms: a lone environment ([`Env`]) is one arm in a rapier world of its
+//! own, a vector environment ([`VecEnv`]) many arms in one [`RapierBatch`] world per thread,
+//! stepped together on armlab's thread pool. Every arm of a batch is bit-identical to the same
+//! arm alone, so a `VecEnv` gives each of its arms exactly what an `Env` gives for the same
+//! actions and seeds. The results of a step are written into arrays made once (`Buffers`).
 //!
 //! The observation is `[q, q̇, X_d, Ẋ_d, Ẍ_d]` (sensed joints, after noise and delay, and the
-//! desired state), 5N values; the reward is −‖E‖² = −‖X_d − X‖² at the instant the step ends
-//! in, from the engine's true X. An episode ends when the run does: truncated at the scenario's
-//! duration, terminated when the run diverges. The last observation of a truncated episode (no
-//! instant is sensed past the end) is the true state with the desired state at the end time.
+//! desired state), 5N values; the action is N torques, each a fraction in [−1, 1] of its joint's
+//! actuator range ([`action_scale_nm`]); the reward is −‖E‖² = −‖X_d − X‖² at the instant the
+//! step ends in, from the engine's true X. An episode ends when the run does: truncated at the
+//! scenario's duration, terminated on the step whose observation shows it diverged. The last
+//! observation of a truncated episode (no instant is sensed past the end) is the true state
+//! with the desired state at the end time.
 
-use crate::model::{ByLinks, MAX_LINKS, by_links, on_links, vec_arg};
+use crate::model::{ByLinks, MAX_LINKS, by_links, on_links};
 use armlab::arm::VecN;
 use armlab::control::{Command, Controller, ControllerId, Sensed};
-use armlab::plant::{ArmId, Plant, PlantView, RapierArm, RapierBatch};
+use armlab::plant::{ArmId, PlantView, RapierBatch};
 use armlab::scenario::Scenario as Sc;
-use armlab::sim::{RunConfig, Runner, Step, state_divergence};
+use armlab::sim::{End, Poll, Runner};
 use armlab::trajectory::{Desired, Trajectory};
-use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1};
+use numpy::ndarray::{Array1, Array2};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::PyList;
 
 /// Most arms a vector environment holds: each is a rapier multibody and its runner, some tens
 /// of kB, so 65 536 arms are a few GB.
@@ -38,6 +45,41 @@ pub const fn obs_len(n: usize) -> usize {
     5 * n
 }
 
+/// How many times its static gravity torque a joint without an actuator limit may give, for
+/// the action's range ([`action_scale_nm`]).
+pub const GRAVITY_HEADROOM: f64 = 10.0;
+
+/// The torque an action of 1 gives at each joint, in N·m: the scenario's actuator limit, or,
+/// where it sets none, [`GRAVITY_HEADROOM`] times the largest static gravity torque of the true
+/// arm at that joint (every link beyond it stretched out horizontally, payloads left out). On
+/// the paper's arm that is 549 and 235 N·m, above the 256 N·m the paper's computed torque
+/// commands in its start transient, so that a tracking controller fits the range, while a
+/// random action is still a bounded push.
+pub fn action_scale_nm<const N: usize>(sc: &Sc) -> VecN<N> {
+    let limits = sc.torque_limits::<N>();
+    let arm = sc.true_arm::<N>();
+    let g = sc.arm.gravity_mps2.abs();
+    VecN::from_fn(|i, _| {
+        if limits[i].is_finite() {
+            return limits[i];
+        }
+        // Each mass beyond joint i at its distance along the stretched arm.
+        let mut reach = 0.0;
+        let mut torque = 0.0;
+        for link in arm.links.iter().skip(i) {
+            let [x, y] = link.com_m;
+            torque += link.mass_kg * (reach + x.hypot(y));
+            reach += link.length_m;
+        }
+        let held = GRAVITY_HEADROOM * g * torque;
+        if held > 0.0 {
+            held
+        } else {
+            GRAVITY_HEADROOM * g
+        }
+    })
+}
+
 /// The controller the runner is lent for the events of an instant: the action comes from
 /// outside, through [`Runner::act`], so it is never asked for a command.
 struct Outside;
@@ -46,33 +88,6 @@ impl<const N: usize> Controller<N> for Outside {
     fn control(&mut self, _: &Sensed<N>, _: &Desired<N>) -> Command<N> {
         Command::torque(VecN::zeros())
     }
-}
-
-/// An observation of an arm of N links, `[q, q̇, X_d, Ẋ_d, Ẍ_d]`, in a fixed array (nothing
-/// allocated per step).
-#[derive(Clone, Copy)]
-struct Observation {
-    values: [f64; obs_len(MAX_LINKS)],
-    len: usize,
-}
-
-impl Observation {
-    /// Its 5N values.
-    fn as_slice(&self) -> &[f64] {
-        &self.values[..self.len]
-    }
-}
-
-/// The observation of the sensed joints `q`, `qd` and the desired state `d`.
-fn observe<const N: usize>(q: &VecN<N>, qd: &VecN<N>, d: &Desired<N>) -> Observation {
-    let mut o = Observation {
-        values: [0.0; obs_len(MAX_LINKS)],
-        len: obs_len(N),
-    };
-    for (k, v) in [q, qd, &d.x, &d.xd, &d.xdd].into_iter().enumerate() {
-        o.values[k * N..(k + 1) * N].copy_from_slice(v.as_slice());
-    }
-    o
 }
 
 /// The engine's task position: (x, y) of the end effector, then φ = Σq for a third dimension.
@@ -86,343 +101,224 @@ fn task_x<const N: usize>(plant: &dyn PlantView<N>) -> VecN<N> {
     })
 }
 
-/// What one step gave: observation, reward, terminated, truncated, and why a run diverged.
+/// What one step of one arm gave.
+#[derive(Clone, Copy, Default)]
 struct Transition {
-    obs: Observation,
+    obs: [f64; obs_len(MAX_LINKS)],
     reward: f64,
     terminated: bool,
     truncated: bool,
-    diverged: Option<String>,
+    /// Why the run diverged, if it did (an index into the arm's last reasons).
+    diverged: bool,
     t_s: f64,
     e_norm_m: f64,
+    /// False for an arm that was not stepped (its episode was over, or it was skipped).
+    stepped: bool,
 }
 
-/// One episode's loop state (the plant is lent to each call).
+/// The observation of the sensed joints `q`, `qd` and the desired state `d`.
+fn observe<const N: usize>(q: &VecN<N>, qd: &VecN<N>, d: &Desired<N>) -> [f64; obs_len(MAX_LINKS)] {
+    let mut o = [0.0; obs_len(MAX_LINKS)];
+    for (k, v) in [q, qd, &d.x, &d.xd, &d.xdd].into_iter().enumerate() {
+        o[k * N..(k + 1) * N].copy_from_slice(v.as_slice());
+    }
+    o
+}
+
+/// One arm's episode: its arm in the world, its runner, its path.
 struct Episode<const N: usize> {
+    /// Its arm in the world while the episode runs (it leaves the world when it ends).
+    id: Option<ArmId>,
+    /// The true joint angles when the episode ended.
+    final_q: VecN<N>,
     runner: Runner<N>,
     traj: Box<dyn Trajectory<N> + Send + Sync>,
+    /// The desired state of the open instant (or of the end time once truncated).
     desired: Desired<N>,
+    /// The last observation.
+    obs: [f64; obs_len(MAX_LINKS)],
     over: bool,
-}
-
-impl<const N: usize> Episode<N> {
-    /// A new episode on a fresh plant: its first instant opened, and its observation.
-    fn start(
-        cfg: &RunConfig<N>,
-        traj: Box<dyn Trajectory<N> + Send + Sync>,
-        plant: &mut dyn PlantView<N>,
-    ) -> (Self, Observation) {
-        let mut runner = Runner::new(cfg);
-        let (s, d) = runner
-            .sense(plant, &mut Outside, traj.as_ref(), &mut [])
-            .expect("a scenario lasts at least one control period");
-        let obs = observe(&s.q, &s.qd, &d);
-        let ep = Self {
-            runner,
-            traj,
-            desired: d,
-            over: false,
-        };
-        (ep, obs)
-    }
-
-    /// Complete the open instant with `tau`; `Some` when the run diverged there.
-    fn act(&mut self, plant: &mut dyn PlantView<N>, tau: VecN<N>) -> Option<Transition> {
-        match self
-            .runner
-            .act(plant, &self.desired, Command::torque(tau), &mut [])
-        {
-            Step::Continue => None,
-            other => {
-                self.over = true;
-                let e = self.desired.x - task_x(plant);
-                Some(Transition {
-                    obs: observe(&plant.q(), &plant.qd(), &self.desired),
-                    reward: -e.norm_squared(),
-                    terminated: true,
-                    truncated: false,
-                    diverged: match other {
-                        Step::Diverged(why) => Some(why.to_string()),
-                        _ => None,
-                    },
-                    t_s: self.runner.time_s(),
-                    e_norm_m: e.norm(),
-                })
-            }
-        }
-    }
-
-    /// After the period's physics steps: close it and open the next instant.
-    fn advance(&mut self, plant: &mut dyn PlantView<N>) -> Transition {
-        self.runner.end_period();
-        let t = self.runner.time_s();
-        let (obs, truncated) =
-            match self
-                .runner
-                .sense(plant, &mut Outside, self.traj.as_ref(), &mut [])
-            {
-                Some((s, d)) => {
-                    self.desired = d;
-                    (observe(&s.q, &s.qd, &d), false)
-                }
-                None => {
-                    self.desired = self.traj.sample(t);
-                    self.over = true;
-                    (observe(&plant.q(), &plant.qd(), &self.desired), true)
-                }
-            };
-        let e = self.desired.x - task_x(plant);
-        // The state this period ended in may already have diverged: the episode ends on this
-        // step, whose observation shows it, not one step later (issue 28).
-        let diverged =
-            state_divergence(&plant.q(), &plant.qd(), e.norm(), self.runner.max_error_m());
-        if diverged.is_some() {
-            self.over = true;
-        }
-        Transition {
-            obs,
-            reward: -e.norm_squared(),
-            terminated: diverged.is_some(),
-            truncated: truncated && diverged.is_none(),
-            diverged: diverged.map(|d| d.to_string()),
-            t_s: t,
-            e_norm_m: e.norm(),
-        }
-    }
-}
-
-/// The scenario of an episode, with `seed` (if given) as its seed.
-fn seeded(sc: &Sc, seed: Option<u64>) -> Sc {
-    let mut sc = sc.clone();
-    if let Some(s) = seed {
-        sc.seed = s;
-    }
-    sc
-}
-
-/// An action as N finite torques.
-fn torque<const N: usize>(action: &Bound<'_, PyAny>, what: &str) -> PyResult<VecN<N>> {
-    let tau = vec_arg::<N>(action, what)?;
-    if !tau.iter().all(|x| x.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "{what}: expected finite joint torques, got {:?}",
-            tau.as_slice()
-        )));
-    }
-    Ok(tau)
-}
-
-/// The info dict of a transition.
-fn info<'py>(py: Python<'py>, tr: &Transition) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("t", tr.t_s)?;
-    d.set_item("e_norm", tr.e_norm_m)?;
-    if let Some(why) = &tr.diverged {
-        d.set_item("diverged", why)?;
-    }
-    Ok(d)
-}
-
-/// The result of a step as Python returns it: (obs, reward, terminated, truncated, info).
-type StepResult<'py> = (
-    Bound<'py, PyArray1<f64>>,
-    f64,
-    bool,
-    bool,
-    Bound<'py, PyDict>,
-);
-
-/// The result of a vector step as Python returns it: (obs, rewards, terminated, truncated,
-/// info), the first four arrays.
-type VecStepResult<'py> = (
-    Bound<'py, PyAny>,
-    Bound<'py, PyAny>,
-    Bound<'py, PyAny>,
-    Bound<'py, PyAny>,
-    Bound<'py, PyDict>,
-);
-
-/// One arm of N links in a rapier world of its own, and its episode.
-struct Single<const N: usize> {
-    sc: Sc,
-    plant: RapierArm<N>,
-    ep: Option<Episode<N>>,
-}
-
-impl<const N: usize> Single<N> {
-    fn new(sc: &Sc) -> Self {
-        Self {
-            plant: sc.rapier_plant(),
-            sc: sc.clone(),
-            ep: None,
-        }
-    }
-
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> Bound<'py, PyArray1<f64>> {
-        let sc = seeded(&self.sc, seed);
-        self.plant = sc.rapier_plant();
-        let (ep, obs) = Episode::start(
-            &sc.run_config(ControllerId::intern("gym")),
-            sc.trajectory(),
-            &mut self.plant,
-        );
-        self.ep = Some(ep);
-        PyArray1::from_slice(py, obs.as_slice())
-    }
-
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        action: &Bound<'py, PyAny>,
-    ) -> PyResult<StepResult<'py>> {
-        let tau = torque::<N>(action, "action")?;
-        let ep = match &mut self.ep {
-            Some(ep) if !ep.over => ep,
-            _ => {
-                return Err(PyRuntimeError::new_err(
-                    "the episode is over (or never began): call reset() first",
-                ));
-            }
-        };
-        let tr = match ep.act(&mut self.plant, tau) {
-            Some(tr) => tr,
-            None => {
-                let dt = ep.runner.physics_dt_s();
-                for _ in 0..ep.runner.steps_per_control() {
-                    ep.runner.before_physics_step(&mut self.plant);
-                    self.plant.step(dt);
-                }
-                ep.advance(&mut self.plant)
-            }
-        };
-        let i = info(py, &tr)?;
-        Ok((
-            PyArray1::from_slice(py, tr.obs.as_slice()),
-            tr.reward,
-            tr.terminated,
-            tr.truncated,
-            i,
-        ))
-    }
-}
-
-/// A [`Single`] of one of the supported numbers of links.
-type AnySingle = ByLinks<Single<2>, Single<3>>;
-
-/// One arm in a rapier world of its own, stepped one control period per `step`.
-#[pyclass(module = "armlab._native")]
-pub struct Env {
-    inner: AnySingle,
-}
-
-#[pymethods]
-impl Env {
-    /// An environment on `scenario`; call `reset` before the first `step`.
-    #[new]
-    fn new(scenario: &crate::Scenario) -> Self {
-        let sc = &scenario.sc;
-        Self {
-            inner: armlab::with_links!(sc.links(), |N| by_links!(Single::<N>::new(sc))),
-        }
-    }
-
-    /// Start an episode (the scenario's seed, or `seed`, seeds the sensor noise): the first
-    /// observation.
-    #[pyo3(signature = (seed=None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> Bound<'py, PyArray1<f64>> {
-        on_links!(&mut self.inner, |e| e.reset(py, seed))
-    }
-
-    /// One control period under `action` (N joint torques): (obs, reward, terminated,
-    /// truncated, info).
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        action: &Bound<'py, PyAny>,
-    ) -> PyResult<StepResult<'py>> {
-        on_links!(&mut self.inner, |e| e.step(py, action))
-    }
-
-    /// Joint angles of the true plant now, in rad (for drawing).
-    fn true_q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        on_links!(&self.inner, |e| crate::model::vec(py, &e.plant.q()))
-    }
+    /// Why its run diverged, if it did.
+    diverged: Option<String>,
 }
 
 /// Arms in one rapier world, each its own episode.
 struct World<const N: usize> {
     batch: RapierBatch<N>,
-    arms: Vec<Option<(ArmId, Episode<N>)>>,
+    arms: Vec<Option<Episode<N>>>,
+    /// This step's results of each arm, written in place.
+    out: Vec<Transition>,
 }
 
 impl<const N: usize> World<N> {
-    /// Start local arm `j`'s episode on a fresh arm: its first observation.
-    fn start(&mut self, sc: &Sc, j: usize) -> Observation {
-        if let Some((id, _)) = self.arms[j].take() {
+    /// Start local arm `j`'s episode on a fresh arm of `sc`: its first observation.
+    fn start(&mut self, sc: &Sc, j: usize) {
+        if let Some(id) = self.arms[j].take().and_then(|ep| ep.id) {
             self.batch.remove(id);
         }
         let id = self.batch.insert(sc.arm_spec());
-        let (ep, obs) = Episode::start(
-            &sc.run_config(ControllerId::intern("gym")),
-            sc.trajectory(),
+        let mut runner = Runner::new(&sc.run_config(ControllerId::intern("gym")));
+        let traj = sc.trajectory();
+        let open = match runner.poll(
             &mut self.batch.arm(id),
-        );
-        self.arms[j] = Some((id, ep));
-        obs
+            &mut Outside,
+            traj.as_ref(),
+            &mut [],
+            None,
+        ) {
+            Poll::Control(open) => open,
+            _ => unreachable!("a scenario lasts at least one control period"),
+        };
+        let obs = observe(&open.sensed.q, &open.sensed.qd, &open.desired);
+        self.arms[j] = Some(Episode {
+            id: Some(id),
+            final_q: VecN::zeros(),
+            runner,
+            traj,
+            desired: open.desired,
+            obs,
+            over: false,
+            diverged: None,
+        });
     }
 
-    /// One control period for every running arm, one world step per physics step for all of
-    /// them; an arm whose episode is over gives its last observation again, reward 0.
-    fn step(&mut self, taus: &[VecN<N>]) -> Vec<Transition> {
-        let mut out: Vec<Option<Transition>> = (0..self.arms.len()).map(|_| None).collect();
-        let mut running = Vec::new();
-        for (j, slot) in self.arms.iter_mut().enumerate() {
-            let (id, ep) = slot.as_mut().expect("every arm was reset");
-            if ep.over {
+    /// One control period for every running arm, with torques `taus`, one world step per
+    /// physics step for all of them; then the arms `restart` gives a scenario for start a new
+    /// episode (on fresh arms, after the world's steps). The results are in `self.out`.
+    fn step(&mut self, taus: &[VecN<N>], restart: &[Option<Sc>]) {
+        let World { batch, arms, out } = self;
+        for (j, slot) in arms.iter_mut().enumerate() {
+            let ep = slot.as_mut().expect("every arm was reset");
+            out[j] = Transition {
+                obs: ep.obs,
+                t_s: ep.runner.time_s(),
+                e_norm_m: f64::NAN,
+                ..Transition::default()
+            };
+            let Some(id) = ep.id.filter(|_| !ep.over && restart[j].is_none()) else {
+                continue;
+            };
+            out[j].stepped = true;
+            let cmd = Command::torque(taus[j]);
+            if let Poll::Done(End::Diverged(why)) =
+                ep.runner.act(&mut batch.arm(id), cmd, None, &mut [])
+            {
+                ep.diverged = Some(why.to_string());
+            }
+        }
+        let due = |ep: &Episode<N>| ep.id.is_some() && ep.runner.physics_left() > 0;
+        while arms.iter().flatten().any(due) {
+            for ep in arms.iter_mut().flatten().filter(|e| due(e)) {
+                let id = ep.id.expect("in the world");
+                ep.runner.before_physics_step(&mut batch.arm(id));
+            }
+            batch.step();
+            for ep in arms.iter_mut().flatten().filter(|e| due(e)) {
+                ep.runner.after_physics_step();
+            }
+        }
+        for (j, slot) in arms.iter_mut().enumerate() {
+            if !out[j].stepped {
                 continue;
             }
-            match ep.act(&mut self.batch.arm(*id), taus[j]) {
-                Some(tr) => out[j] = Some(tr),
-                None => running.push(j),
+            let ep = slot.as_mut().expect("stepped");
+            let id = ep.id.expect("stepped in the world");
+            out[j] = ep.close(&mut batch.arm(id));
+            if ep.over {
+                ep.final_q = batch.arm(id).q();
+                batch.remove(id);
+                ep.id = None;
             }
         }
-        if let Some(&first) = running.first() {
-            let spc = self.arms[first]
-                .as_ref()
-                .expect("running")
-                .1
+        for (j, sc) in restart.iter().enumerate() {
+            if let Some(sc) = sc {
+                self.start(sc, j);
+                let ep = self.arms[j].as_ref().expect("started");
+                self.out[j] = Transition {
+                    obs: ep.obs,
+                    e_norm_m: f64::NAN,
+                    ..Transition::default()
+                };
+            }
+        }
+    }
+
+    /// The true joint angles of local arm `j` now (at its end, once its episode is over).
+    fn true_q(&mut self, j: usize) -> Option<VecN<N>> {
+        let ep = self.arms[j].as_ref()?;
+        Some(match ep.id {
+            Some(id) => self.batch.arm(id).q(),
+            None => ep.final_q,
+        })
+    }
+}
+
+impl<const N: usize> Episode<N> {
+    /// After the period: open the next instant (or find the end), and what the step gave.
+    fn close(&mut self, plant: &mut dyn PlantView<N>) -> Transition {
+        let mut truncated = false;
+        if self.diverged.is_none() {
+            match self
                 .runner
-                .steps_per_control();
-            for _ in 0..spc {
-                for &j in &running {
-                    let (id, ep) = self.arms[j].as_mut().expect("running");
-                    ep.runner.before_physics_step(&mut self.batch.arm(*id));
-                }
-                self.batch.step();
-            }
-            for &j in &running {
-                let (id, ep) = self.arms[j].as_mut().expect("running");
-                out[j] = Some(ep.advance(&mut self.batch.arm(*id)));
-            }
-        }
-        out.into_iter()
-            .enumerate()
-            .map(|(j, tr)| {
-                tr.unwrap_or_else(|| {
-                    let (id, ep) = self.arms[j].as_mut().expect("every arm was reset");
-                    let arm = self.batch.arm(*id);
-                    Transition {
-                        obs: observe(&arm.q(), &arm.qd(), &ep.desired),
-                        reward: 0.0,
-                        terminated: false,
-                        truncated: false,
-                        diverged: None,
-                        t_s: ep.runner.time_s(),
-                        e_norm_m: f64::NAN,
+                .poll(plant, &mut Outside, self.traj.as_ref(), &mut [], None)
+            {
+                Poll::Control(open) => {
+                    self.desired = open.desired;
+                    self.obs = observe(&open.sensed.q, &open.sensed.qd, &open.desired);
+                    // The state this period ended in may have diverged already: the episode
+                    // ends on this step, whose observation shows it.
+                    if let Some(why) = self.runner.open_divergence(plant) {
+                        self.diverged = Some(why.to_string());
                     }
-                })
-            })
-            .collect()
+                }
+                _ => {
+                    self.desired = self.traj.sample(self.runner.time_s());
+                    self.obs = observe(&plant.q(), &plant.qd(), &self.desired);
+                    truncated = true;
+                }
+            }
+        } else {
+            self.obs = observe(&plant.q(), &plant.qd(), &self.desired);
+        }
+        let terminated = self.diverged.is_some();
+        self.over = terminated || truncated;
+        let e = self.desired.x - task_x(plant);
+        Transition {
+            obs: self.obs,
+            reward: -e.norm_squared(),
+            terminated,
+            truncated: truncated && !terminated,
+            diverged: terminated,
+            t_s: self.runner.time_s(),
+            e_norm_m: e.norm(),
+            stepped: true,
+        }
+    }
+}
+
+/// The arrays one step writes, made once: observations (n, 5N), rewards, the two flags, the
+/// instant's time and ‖E‖ (NaN for an arm not stepped), and whether each arm was stepped.
+struct Buffers {
+    obs: Py<PyArray2<f64>>,
+    reward: Py<PyArray1<f64>>,
+    terminated: Py<PyArray1<bool>>,
+    truncated: Py<PyArray1<bool>>,
+    t: Py<PyArray1<f64>>,
+    e_norm: Py<PyArray1<f64>>,
+    stepped: Py<PyArray1<bool>>,
+}
+
+impl Buffers {
+    fn new(py: Python<'_>, n: usize, len: usize) -> Self {
+        Self {
+            obs: Array2::<f64>::zeros((n, len)).into_pyarray(py).unbind(),
+            reward: Array1::<f64>::zeros(n).into_pyarray(py).unbind(),
+            terminated: Array1::from_elem(n, false).into_pyarray(py).unbind(),
+            truncated: Array1::from_elem(n, false).into_pyarray(py).unbind(),
+            t: Array1::<f64>::zeros(n).into_pyarray(py).unbind(),
+            e_norm: Array1::<f64>::zeros(n).into_pyarray(py).unbind(),
+            stepped: Array1::from_elem(n, false).into_pyarray(py).unbind(),
+        }
     }
 }
 
@@ -432,13 +328,45 @@ struct Many<const N: usize> {
     worlds: Vec<World<N>>,
     /// Arm i is `worlds[w].arms[j]` for `(w, j) = at[i]`.
     at: Vec<(usize, usize)>,
+    /// τ of an action of 1, per joint.
+    scale: VecN<N>,
+    /// Each world's torques and restarts for this step, made once.
+    taus: Vec<Vec<VecN<N>>>,
+    restarts: Vec<Vec<Option<Sc>>>,
 }
 
 impl<const N: usize> Many<N> {
-    /// Start arm `i`'s episode (seeded with `seed` when given): its first observation.
-    fn start(&mut self, i: usize, seed: Option<u64>) -> Observation {
-        let (w, j) = self.at[i];
-        self.worlds[w].start(&seeded(&self.sc, seed), j)
+    /// `num_envs` arms of `sc` over `lanes` worlds.
+    fn new(sc: &Sc, num_envs: usize, lanes: usize) -> Self {
+        let mut worlds: Vec<World<N>> = (0..lanes)
+            .map(|_| World {
+                batch: RapierBatch::new(sc.world_key()),
+                arms: Vec::new(),
+                out: Vec::new(),
+            })
+            .collect();
+        // Contiguous shares: arms 0..n/L in the first world, and so on.
+        let at = (0..num_envs)
+            .map(|i| {
+                let w = i * lanes / num_envs;
+                worlds[w].arms.push(None);
+                worlds[w].out.push(Transition::default());
+                (w, worlds[w].arms.len() - 1)
+            })
+            .collect();
+        let taus = worlds
+            .iter()
+            .map(|w| vec![VecN::zeros(); w.arms.len()])
+            .collect();
+        let restarts = worlds.iter().map(|w| vec![None; w.arms.len()]).collect();
+        Self {
+            scale: action_scale_nm::<N>(sc),
+            sc: sc.clone(),
+            worlds,
+            at,
+            taus,
+            restarts,
+        }
     }
 
     fn ready(&self) -> bool {
@@ -447,151 +375,167 @@ impl<const N: usize> Many<N> {
             .all(|w| w.arms.iter().all(Option::is_some))
     }
 
-    /// `num_envs` arms of `sc` over `lanes` worlds.
-    fn new(sc: &Sc, num_envs: usize, lanes: usize) -> Self {
-        let mut worlds: Vec<World<N>> = (0..lanes)
-            .map(|_| World {
-                batch: RapierBatch::new(sc.world_key()),
-                arms: Vec::new(),
-            })
-            .collect();
-        // Contiguous shares: arms 0..n/L in the first world, and so on.
-        let at = (0..num_envs)
-            .map(|i| {
-                let w = i * lanes / num_envs;
-                worlds[w].arms.push(None);
-                (w, worlds[w].arms.len() - 1)
-            })
-            .collect();
-        Self {
-            sc: sc.clone(),
-            worlds,
-            at,
-        }
-    }
-
-    fn reset<'py>(&mut self, py: Python<'py>, seeds: &[u64]) -> PyResult<Bound<'py, PyAny>> {
+    /// Start the episodes of the arms `mask` selects (every arm without one), arm i seeded with
+    /// `seeds[i]`; the observations are written into `buf.obs`.
+    fn reset(
+        &mut self,
+        py: Python<'_>,
+        buf: &Buffers,
+        seeds: &[u64],
+        mask: Option<&[bool]>,
+    ) -> PyResult<()> {
         let n = self.at.len();
-        if seeds.len() != n {
+        if seeds.len() != n || mask.is_some_and(|m| m.len() != n) {
             return Err(PyValueError::new_err(format!(
-                "seeds: expected one per arm ({n}), got {}",
-                seeds.len()
+                "seeds and mask: expected one per arm ({n})"
             )));
         }
-        let mut obs = Vec::with_capacity(n * obs_len(N));
-        for (i, &seed) in seeds.iter().enumerate() {
-            obs.extend_from_slice(self.start(i, Some(seed)).as_slice());
+        let obs = buf.obs.bind(py);
+        let mut obs = obs.readwrite();
+        let mut obs = obs.as_array_mut();
+        for (i, &(w, j)) in self.at.iter().enumerate() {
+            if mask.is_some_and(|m| !m[i]) {
+                continue;
+            }
+            let sc = self.seeded(seeds[i]);
+            self.worlds[w].start(&sc, j);
+            let ep = self.worlds[w].arms[j].as_ref().expect("started");
+            for (k, v) in ep.obs[..obs_len(N)].iter().enumerate() {
+                obs[(i, k)] = *v;
+            }
         }
-        Ok(Array2::from_shape_vec((n, obs_len(N)), obs)
-            .expect("n rows of an observation")
-            .into_pyarray(py)
-            .into_any())
+        Ok(())
     }
 
-    fn reset_one<'py>(
-        &mut self,
-        py: Python<'py>,
-        i: usize,
-        seed: Option<u64>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        if i >= self.at.len() {
-            return Err(PyValueError::new_err(format!(
-                "arm {i}: expected 0 ≤ i < {}",
-                self.at.len()
-            )));
-        }
-        Ok(PyArray1::from_slice(py, self.start(i, seed).as_slice()))
+    /// The scenario of an episode seeded with `seed`.
+    fn seeded(&self, seed: u64) -> Sc {
+        let mut sc = self.sc.clone();
+        sc.seed = seed;
+        sc
     }
 
-    fn step<'py>(
+    /// One step of every running arm but those `restart` selects, with `actions` (n, N) in
+    /// [−1, 1] (clipped there); then the arms `restart` selects start new episodes, arm i
+    /// seeded with `seeds[i]` (its action is not used). The results are written into `buf`;
+    /// the reasons of the arms that diverged are returned.
+    fn step(
         &mut self,
-        py: Python<'py>,
-        actions: &Bound<'py, PyAny>,
-    ) -> PyResult<VecStepResult<'py>> {
+        py: Python<'_>,
+        buf: &Buffers,
+        actions: &Bound<'_, PyAny>,
+        restart: Option<(&[bool], &[u64])>,
+    ) -> PyResult<Vec<(usize, String)>> {
         let n = self.at.len();
-        let np = py.import("numpy")?;
-        let a = np.call_method1("asarray", (actions, np.getattr("float64")?))?;
-        let shape: Vec<usize> = a.getattr("shape")?.extract()?;
+        let a = crate::convert::real_array(actions, &"actions")?;
+        let shape = a.shape().to_vec();
         if shape != [n, N] {
             return Err(PyValueError::new_err(format!(
                 "actions: expected an array of shape ({n}, {N}), got shape {shape:?}"
             )));
         }
-        let a: numpy::PyReadonlyArray2<'_, f64> = a.extract()?;
-        let a = a.as_array();
-        let mut taus: Vec<Vec<VecN<N>>> = self
-            .worlds
-            .iter()
-            .map(|w| Vec::with_capacity(w.arms.len()))
-            .collect();
-        for (i, &(w, _)) in self.at.iter().enumerate() {
-            let tau = VecN::<N>::from_fn(|j, _| a[(i, j)]);
-            if !tau.iter().all(|x| x.is_finite()) {
-                return Err(PyValueError::new_err(format!(
-                    "actions[{i}]: expected finite joint torques, got {:?}",
-                    tau.as_slice()
-                )));
-            }
-            taus[w].push(tau);
+        if restart.is_some_and(|(m, s)| m.len() != n || s.len() != n) {
+            return Err(PyValueError::new_err(format!(
+                "reset mask and seeds: expected one per arm ({n})"
+            )));
         }
         if !self.ready() {
             return Err(PyRuntimeError::new_err("call reset() first"));
         }
-        let worlds = &mut self.worlds;
-        let results: Vec<Vec<Transition>> = crate::work::on_pool(py, "ArmVectorEnv.step", || {
-            use rayon::prelude::*;
-            worlds
-                .par_iter_mut()
-                .zip(&taus)
-                .map(|(w, t)| w.step(t))
-                .collect()
-        })?;
-        let mut obs = Vec::with_capacity(n * obs_len(N));
-        let (mut rew, mut term, mut trunc) = (
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-        );
-        let (mut t, mut e, mut diverged) = (
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-        );
-        for &(w, j) in &self.at {
-            let tr = &results[w][j];
-            obs.extend_from_slice(tr.obs.as_slice());
-            rew.push(tr.reward);
-            term.push(tr.terminated);
-            trunc.push(tr.truncated);
-            t.push(tr.t_s);
-            e.push(tr.e_norm_m);
-            diverged.push(tr.diverged.clone());
+        {
+            let a = a.readonly();
+            let a = a.as_array();
+            for (i, &(w, j)) in self.at.iter().enumerate() {
+                let mut tau = VecN::<N>::zeros();
+                for k in 0..N {
+                    let x = a[[i, k]];
+                    if !x.is_finite() {
+                        return Err(PyValueError::new_err(format!(
+                            "actions[{i}]: expected finite numbers, got {x}"
+                        )));
+                    }
+                    tau[k] = x.clamp(-1.0, 1.0) * self.scale[k];
+                }
+                self.taus[w][j] = tau;
+                self.restarts[w][j] = match restart {
+                    Some((m, s)) if m[i] => Some(self.seeded(s[i])),
+                    _ => None,
+                };
+            }
         }
-        let info = PyDict::new(py);
-        info.set_item("t", PyArray1::from_vec(py, t))?;
-        info.set_item("e_norm", PyArray1::from_vec(py, e))?;
-        if diverged.iter().any(Option::is_some) {
-            info.set_item("diverged", diverged)?;
+        let (worlds, taus, restarts) = (&mut self.worlds, &self.taus, &self.restarts);
+        if worlds.len() == 1 {
+            py.detach(|| worlds[0].step(&taus[0], &restarts[0]));
+        } else {
+            crate::work::on_pool(py, "ArmVectorEnv.step", || {
+                use rayon::prelude::*;
+                worlds
+                    .par_iter_mut()
+                    .zip(taus)
+                    .zip(restarts)
+                    .for_each(|((w, t), r)| w.step(t, r));
+            })?;
         }
-        Ok((
-            Array2::from_shape_vec((n, obs_len(N)), obs)
-                .expect("n rows of an observation")
-                .into_pyarray(py)
-                .into_any(),
-            PyArray1::from_vec(py, rew).into_any(),
-            PyArray1::from_vec(py, term).into_any(),
-            PyArray1::from_vec(py, trunc).into_any(),
-            info,
-        ))
+        self.write(py, buf)
+    }
+
+    /// Copy this step's results into the buffers; the reasons of the arms that diverged.
+    fn write(&self, py: Python<'_>, buf: &Buffers) -> PyResult<Vec<(usize, String)>> {
+        let mut diverged = Vec::new();
+        let (obs, rew, term, trunc, t, e, stepped) = (
+            buf.obs.bind(py),
+            buf.reward.bind(py),
+            buf.terminated.bind(py),
+            buf.truncated.bind(py),
+            buf.t.bind(py),
+            buf.e_norm.bind(py),
+            buf.stepped.bind(py),
+        );
+        let (mut obs, mut rew, mut term, mut trunc, mut t, mut e, mut stepped) = (
+            obs.readwrite(),
+            rew.readwrite(),
+            term.readwrite(),
+            trunc.readwrite(),
+            t.readwrite(),
+            e.readwrite(),
+            stepped.readwrite(),
+        );
+        let mut obs = obs.as_array_mut();
+        let (rew, term, trunc, t, e, stepped) = (
+            rew.as_slice_mut()?,
+            term.as_slice_mut()?,
+            trunc.as_slice_mut()?,
+            t.as_slice_mut()?,
+            e.as_slice_mut()?,
+            stepped.as_slice_mut()?,
+        );
+        for (i, &(w, j)) in self.at.iter().enumerate() {
+            let tr = &self.worlds[w].out[j];
+            for (k, v) in tr.obs[..obs_len(N)].iter().enumerate() {
+                obs[(i, k)] = *v;
+            }
+            rew[i] = if tr.stepped { tr.reward } else { 0.0 };
+            term[i] = tr.terminated;
+            trunc[i] = tr.truncated;
+            t[i] = tr.t_s;
+            e[i] = tr.e_norm_m;
+            stepped[i] = tr.stepped;
+            if tr.diverged {
+                let why = self.worlds[w].arms[j]
+                    .as_ref()
+                    .and_then(|ep| ep.diverged.clone())
+                    .unwrap_or_default();
+                diverged.push((i, why));
+            }
+        }
+        Ok(diverged)
     }
 
     fn true_q<'py>(&mut self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let Some(&(w, j)) = self.at.get(i) else {
             return Err(PyValueError::new_err(format!("arm {i}: no such arm")));
         };
-        let world = &mut self.worlds[w];
-        match &world.arms[j] {
-            Some((id, _)) => Ok(crate::model::vec(py, &world.batch.arm(*id).q())),
+        match self.worlds[w].true_q(j) {
+            Some(q) => Ok(crate::model::vec(py, &q)),
             None => Err(PyValueError::new_err(format!(
                 "arm {i}: call reset() first"
             ))),
@@ -602,11 +546,17 @@ impl<const N: usize> Many<N> {
 /// A [`Many`] of one of the supported numbers of links.
 type AnyMany = ByLinks<Many<2>, Many<3>>;
 
-/// Many arms, each its own episode, in one rapier world per thread, the worlds stepped in
-/// parallel with the GIL released.
+/// A bool array argument of `n` flags, or none.
+fn flags(v: Option<PyReadonlyArray1<'_, bool>>) -> PyResult<Option<Vec<bool>>> {
+    Ok(v.map(|a| a.as_array().iter().copied().collect()))
+}
+
+/// Arms of a scenario, each its own episode, in one rapier world per thread: what both of
+/// `armlab.gym`'s environments step (`ArmEnv` is one arm in one world).
 #[pyclass(module = "armlab._native")]
 pub struct VecEnv {
     inner: AnyMany,
+    buf: Buffers,
 }
 
 #[pymethods]
@@ -615,7 +565,12 @@ impl VecEnv {
     /// (0: one per core, at most one per arm).
     #[new]
     #[pyo3(signature = (scenario, num_envs, threads=0))]
-    fn new(scenario: &crate::Scenario, num_envs: usize, threads: usize) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        scenario: &crate::Scenario,
+        num_envs: usize,
+        threads: usize,
+    ) -> PyResult<Self> {
         if !(1..=MAX_ENVS).contains(&num_envs) {
             return Err(PyValueError::new_err(format!(
                 "num_envs: expected 1 to {MAX_ENVS} arms, got {num_envs}"
@@ -633,6 +588,7 @@ impl VecEnv {
             inner: armlab::with_links!(sc.links(), |N| by_links!(Many::<N>::new(
                 sc, num_envs, lanes
             ))),
+            buf: Buffers::new(py, num_envs, obs_len(sc.links())),
         })
     }
 
@@ -648,39 +604,142 @@ impl VecEnv {
         on_links!(&self.inner, |m| m.worlds.len())
     }
 
-    /// Start every arm's episode, arm i seeded with `seeds[i]`: the observations,
-    /// (num_envs, 5N).
-    fn reset<'py>(&mut self, py: Python<'py>, seeds: Vec<u64>) -> PyResult<Bound<'py, PyAny>> {
-        on_links!(&mut self.inner, |m| m.reset(py, &seeds))
+    /// The torque of an action of 1 at each joint, in N·m (`action_scale_nm`).
+    #[getter]
+    fn action_scale_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        on_links!(&self.inner, |m| crate::model::vec(py, &m.scale))
     }
 
-    /// Arm `i` alone back to the start of its episode (seeded with `seed` when given): its
-    /// observation. The others are not touched.
-    #[pyo3(signature = (i, seed=None))]
-    fn reset_one<'py>(
+    /// Start the episodes of the arms `mask` selects (every arm when it is None), arm i seeded
+    /// with `seeds[i]`: the observations of every arm, (num_envs, 5N) (the buffer itself).
+    #[pyo3(signature = (seeds, mask=None))]
+    fn reset<'py>(
         &mut self,
         py: Python<'py>,
-        i: usize,
-        seed: Option<u64>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        on_links!(&mut self.inner, |m| m.reset_one(py, i, seed))
+        seeds: Vec<u64>,
+        mask: Option<PyReadonlyArray1<'py, bool>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let mask = flags(mask)?;
+        let buf = &self.buf;
+        on_links!(&mut self.inner, |m| m.reset(
+            py,
+            buf,
+            &seeds,
+            mask.as_deref()
+        ))?;
+        Ok(self.buf.obs.bind(py).clone())
     }
 
-    /// One control period for every arm whose episode is running: (obs (n, 5N), rewards (n,),
-    /// terminated (n,), truncated (n,), info: a dict of arrays `t` (s) and `e_norm` (‖E‖, m; NaN
-    /// for an arm whose episode was over), and `diverged` (a list, None for an arm that did
-    /// not) when one did). `actions` is (n, N); an arm whose episode is over gets its last
-    /// observation again, reward 0, and neither flag (reset it with `reset_one`).
+    /// One control period for every arm whose episode is running, under `actions` (n, N),
+    /// each in [−1, 1] of its joint's range (clipped there); the arms `reset` selects are not
+    /// stepped but start new episodes after the others' steps, arm i seeded with `seeds[i]`
+    /// (next-step autoreset). The buffers (obs (n, 5N), rewards (n,), terminated (n,),
+    /// truncated (n,), t (n,), e_norm (n,), stepped (n,)) and the list of (arm, why) of the arms
+    /// that diverged. An arm not stepped has its observation (a new episode's, if it restarted),
+    /// reward 0, neither flag, e_norm NaN.
+    #[pyo3(signature = (actions, reset=None, seeds=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
-    ) -> PyResult<VecStepResult<'py>> {
-        on_links!(&mut self.inner, |m| m.step(py, actions))
+        reset: Option<PyReadonlyArray1<'py, bool>>,
+        seeds: Option<Vec<u64>>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let reset = flags(reset)?;
+        let restart = match (&reset, &seeds) {
+            (Some(m), Some(s)) => Some((m.as_slice(), s.as_slice())),
+            (None, None) => None,
+            _ => {
+                return Err(PyValueError::new_err(
+                    "reset and seeds: give both or neither",
+                ));
+            }
+        };
+        let buf = &self.buf;
+        let diverged = on_links!(&mut self.inner, |m| m.step(py, buf, actions, restart))?;
+        let b = &self.buf;
+        let diverged = PyList::new(py, diverged)?;
+        pyo3::types::PyTuple::new(
+            py,
+            [
+                b.obs.bind(py).clone().into_any(),
+                b.reward.bind(py).clone().into_any(),
+                b.terminated.bind(py).clone().into_any(),
+                b.truncated.bind(py).clone().into_any(),
+                b.t.bind(py).clone().into_any(),
+                b.e_norm.bind(py).clone().into_any(),
+                b.stepped.bind(py).clone().into_any(),
+                diverged.into_any(),
+            ],
+        )
     }
 
     /// Joint angles of arm `i`'s true plant now, in rad (for drawing).
     fn true_q<'py>(&mut self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
         on_links!(&mut self.inner, |m| m.true_q(py, i))
     }
+}
+
+/// Most control instants whose desired states [`observation_bounds`] samples; past it the
+/// desired part of the observation is left unbounded.
+pub const MAX_BOUND_SAMPLES: usize = 1_000_000;
+
+/// How many standard deviations of sensor noise the bounds of the sensed joints allow for: a
+/// Gaussian draw past 10σ has a probability of about 1e-23.
+const NOISE_SIGMAS: f64 = 10.0;
+
+/// Bounds that every observation of an episode of `scenario` lies within but that of the step
+/// where it diverged: (low, high), 5N values each. The joint rate stays within the divergence
+/// bound (100 rad/s) until the run diverges, so q̇ lies within ±100 rad/s and q within q₀ ± 100
+/// rad/s × the duration, each widened by 10σ of its sensor noise; the desired state is observed
+/// only at control instants, whose values are taken as they are (exact, for up to
+/// [`MAX_BOUND_SAMPLES`] instants; unbounded past that).
+#[pyfunction]
+pub fn observation_bounds<'py>(
+    py: Python<'py>,
+    scenario: &crate::Scenario,
+) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+    let sc = &scenario.sc;
+    let (lo, hi) = armlab::with_links!(sc.links(), |N| bounds::<N>(sc));
+    (PyArray1::from_vec(py, lo), PyArray1::from_vec(py, hi))
+}
+
+/// [`observation_bounds`] for an arm of N links.
+fn bounds<const N: usize>(sc: &Sc) -> (Vec<f64>, Vec<f64>) {
+    use armlab::sim::bounds::MAX_JOINT_RATE_RADPS as RATE;
+    let (mut lo, mut hi) = (
+        vec![f64::NEG_INFINITY; obs_len(N)],
+        vec![f64::INFINITY; obs_len(N)],
+    );
+    let q0 = sc.q0::<N>();
+    let q_margin = RATE * sc.timing.duration_s + NOISE_SIGMAS * sc.io.q_noise_rad;
+    let qd_margin = RATE + NOISE_SIGMAS * sc.io.qd_noise_radps;
+    for i in 0..N {
+        (lo[i], hi[i]) = (q0[i] - q_margin, q0[i] + q_margin);
+        (lo[N + i], hi[N + i]) = (-qd_margin, qd_margin);
+    }
+    let t = &sc.timing;
+    let k = (t.duration_s / t.control_period_s).round() as usize;
+    if k <= MAX_BOUND_SAMPLES {
+        let traj = sc.trajectory::<N>();
+        let (mut dlo, mut dhi) = (
+            [f64::INFINITY; 3 * MAX_LINKS],
+            [f64::NEG_INFINITY; 3 * MAX_LINKS],
+        );
+        for step in 0..=k {
+            let d = traj.sample(step as f64 * t.control_period_s);
+            for (p, v) in [d.x, d.xd, d.xdd].iter().enumerate() {
+                for i in 0..N {
+                    dlo[p * N + i] = dlo[p * N + i].min(v[i]);
+                    dhi[p * N + i] = dhi[p * N + i].max(v[i]);
+                }
+            }
+        }
+        for i in 0..3 * N {
+            if dlo[i].is_finite() && dhi[i].is_finite() {
+                (lo[2 * N + i], hi[2 * N + i]) = (dlo[i], dhi[i]);
+            }
+        }
+    }
+    (lo, hi)
 }

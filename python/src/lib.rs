@@ -238,8 +238,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<calls::Run>()?;
     m.add_class::<model::Model>()?;
     m.add_class::<controller::Obs>()?;
-    m.add_class::<env::Env>()?;
     m.add_class::<env::VecEnv>()?;
+    m.add_function(wrap_pyfunction!(env::observation_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_files, m)?)?;
     m.add_function(wrap_pyfunction!(_scenario_from_toml, m)?)?;

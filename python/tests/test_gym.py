@@ -11,7 +11,7 @@ import armlab.gym
 from armlab.gym import ArmEnv, ArmVectorEnv
 
 
-def ct_action(sc, obs):
+def ct_torque(sc, obs):
     """Computed torque (eqs. 5-6) on the nominal model from an observation [q, q̇, X_d, Ẋ_d, Ẍ_d]."""
     kp, kd = sc.gains()
     m = sc.nominal_model()
@@ -24,15 +24,29 @@ def ct_action(sc, obs):
     return J.T @ (d_star @ u + h_star)
 
 
-def test_check_env_passes_on_arm_env():
-    check_env(ArmEnv(render_mode="rgb_array"))
+def ct_action(sc, obs, scale=None):
+    """ct's torque as an action: a fraction of each joint's range."""
+    scale = ArmEnv(sc).action_scale_nm if scale is None else scale
+    return ct_torque(sc, obs) / scale
 
 
+strict = pytest.mark.filterwarnings("error")
+
+
+@strict
+def test_check_env_passes_with_warnings_as_errors():
+    # Through gymnasium.make, so that the env has the spec the render-mode check needs.
+    check_env(gymnasium.make("armlab/Arm-v0", render_mode="rgb_array").unwrapped)
+
+
+@strict
 def test_check_env_passes_on_the_registered_env():
-    env = gymnasium.make("armlab/Arm-v0")
+    env = gymnasium.make("armlab/Arm-v0", render_mode="rgb_array")
     check_env(env.unwrapped)
     assert isinstance(env.unwrapped, ArmEnv)
     assert env.observation_space.shape == (10,) and env.action_space.shape == (2,)
+    assert np.isfinite(env.observation_space.low).all() and np.isfinite(env.observation_space.high).all()
+    assert (env.action_space.low == -1).all() and (env.action_space.high == 1).all()
 
 
 # The paper's two-link arm, and the three-link arm (task (x, y, φ), observations of 15 values).
@@ -47,8 +61,9 @@ def arm_scenario(arm, suite=None, **set):
     return armlab.load_scenario(armlab.scenarios_dir() / folder / suite, set=set)
 
 
+@strict
 def test_check_env_passes_on_a_three_link_arm_env():
-    env = ArmEnv(arm_scenario("three_link"), render_mode="rgb_array")
+    env = gymnasium.make("armlab/Arm-v0", scenario=arm_scenario("three_link"), render_mode="rgb_array").unwrapped
     check_env(env)
     assert env.observation_space.shape == (15,) and env.action_space.shape == (3,)
 
@@ -60,7 +75,9 @@ def test_an_episode_with_ct_actions_is_the_ct_run(arm):
     obs, info = env.reset()
     rewards, steps = [], 0
     while True:
-        obs, r, term, trunc, info = env.step(ct_action(sc, obs))
+        action = ct_action(sc, obs)
+        assert np.abs(action).max() <= 1.0  # ct's torques fit the range
+        obs, r, term, trunc, info = env.step(action)
         rewards.append(r)
         steps += 1
         if term or trunc:
@@ -86,7 +103,7 @@ def test_the_vector_env_gives_each_arm_what_a_lone_env_gives(arm):
     assert not np.array_equal(obs[0, :4], obs[1, :4])  # different seeds, different noise
     rng = np.random.default_rng(0)
     for k in range(100):
-        acts = np.stack([ct_action(sc, o) for o in obs]) + rng.normal(0, 2.0, (n, links))
+        acts = np.stack([ct_action(sc, o) for o in obs]) + rng.normal(0, 0.01, (n, links))
         obs, rew, term, trunc, info = venv.step(acts)
         for i, e in enumerate(lone):
             o, r, te, tr, _ = e.step(acts[i])
@@ -141,6 +158,7 @@ def test_bad_actions_are_refused():
         env.step(np.zeros(3))
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([np.nan, 0.0]))
+    env.reset()
     with pytest.raises(ValueError, match="torque"):
         ArmEnv(action="position")
     venv = ArmVectorEnv(3)

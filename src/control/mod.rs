@@ -162,6 +162,11 @@ pub trait Controller<const N: usize> {
     fn failure(&mut self) -> Option<String> {
         None
     }
+    /// The controller as [`std::any::Any`], for a batched form of its spec
+    /// (`registry::BatchControl`) that reads its per-run state; `None` by default.
+    fn as_any(&mut self) -> Option<&mut dyn std::any::Any> {
+        None
+    }
 }
 
 impl<const N: usize, C: Controller<N> + ?Sized> Controller<N> for Box<C> {
@@ -175,6 +180,10 @@ impl<const N: usize, C: Controller<N> + ?Sized> Controller<N> for Box<C> {
 
     fn failure(&mut self) -> Option<String> {
         (**self).failure()
+    }
+
+    fn as_any(&mut self) -> Option<&mut dyn std::any::Any> {
+        (**self).as_any()
     }
 }
 

@@ -14,11 +14,18 @@
 //! Every arm's physics is bit-identical to the same case in a world of its own (see
 //! [`crate::plant::batch`]); results therefore do not depend on B, on the thread count or on
 //! which cases happened to share a world.
+//!
+//! Each arm is one [`Runner`], the stepping core [`crate::sim::run`] drives for a lone case: it
+//! says when its instant is due, ends it on a stop request, a sink error or a divergence. The
+//! instants that open together in a world are answered together: the arms of a controller
+//! with a batched form ([`crate::registry::batch`]) in one call per controller, the others one
+//! by one.
 
 use super::{Case, CaseResult, CaseSinks, Panics, Parallel};
-use crate::control::Controller;
+use crate::control::{Command, Controller};
 use crate::plant::{ArmId, RapierBatch, WorldKey};
-use crate::sim::{Outcome, Runner, Step};
+use crate::registry::{BatchArm, BatchControl, ControllerSpec};
+use crate::sim::{End, Instant as Open, Outcome, Poll, Runner};
 use crate::trajectory::Trajectory;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -68,25 +75,28 @@ impl Group {
 }
 
 /// One case in flight: its arm in the world and everything its runner is lent.
-struct Flight<const N: usize, S> {
+struct Flight<'c, const N: usize, S> {
     index: usize,
     arm: ArmId,
     runner: Runner<N>,
+    spec: &'c ControllerSpec,
     controller: Box<dyn Controller<N> + Send>,
     traj: Box<dyn Trajectory<N> + Send + Sync>,
     sinks: S,
-    /// Physics steps left in the current control period; 0 when a control instant is due.
-    left: usize,
+    /// Its open control instant, while one waits for its command.
+    due: Option<Open<N>>,
+    /// Its command for that instant, when a batched call gave it.
+    command: Option<Command<N>>,
     /// This case's share of the wall time of the world steps it took part in, in s.
     wall_s: f64,
 }
 
-impl<const N: usize, S: CaseSinks<N>> Flight<N, S> {
+impl<const N: usize, S: CaseSinks<N>> Flight<'_, N, S> {
     /// Close the run: its sinks' `finish`, its outcome.
-    fn finish(mut self, end: Step, interrupted: bool) -> anyhow::Result<(Outcome, S)> {
+    fn finish(mut self, end: End) -> anyhow::Result<(Outcome, S)> {
         let outcome = self
             .runner
-            .finish(end, interrupted, self.wall_s, &mut self.sinks.sinks())?;
+            .finish(end, self.wall_s, &mut self.sinks.sinks())?;
         Ok((outcome, self.sinks))
     }
 }
@@ -143,12 +153,12 @@ where
 }
 
 /// Start case `i`: its sinks, its arm in `world`, its controller, path and runner.
-fn start<const N: usize, S, F>(
-    cases: &[Case<'_>],
+fn start<'c, const N: usize, S, F>(
+    cases: &[Case<'c>],
     i: usize,
     world: &mut RapierBatch<N>,
     make: &F,
-) -> anyhow::Result<Flight<N, S>>
+) -> anyhow::Result<Flight<'c, N, S>>
 where
     F: Fn(usize) -> anyhow::Result<S>,
 {
@@ -160,10 +170,12 @@ where
         index: i,
         arm: world.insert(c.scenario.arm_spec()),
         runner: Runner::new(&c.scenario.run_config(c.controller.id())),
+        spec: c.controller,
         controller,
         traj: c.scenario.trajectory(),
         sinks,
-        left: 0,
+        due: None,
+        command: None,
         wall_s: 0.0,
     })
 }
@@ -171,12 +183,11 @@ where
 /// Worker `worker`'s share of a group: a world of up to `g.slots` arms, refilled from the group's
 /// queues, stepped until they are empty and the world has drained.
 ///
-/// Each pass is one physics step of the world: the control instants that are due (a case that
-/// ends there leaves the world), every arm's pre-step bookkeeping, the world's step, and the end
-/// of the periods that are over. It mirrors [`crate::sim::run`]: a stop request is honoured at a
-/// case's next control instant, and a sink error ends its case at the end of the period.
-fn lane<const N: usize, S, F>(
-    cases: &[Case<'_>],
+/// Each pass is one physics step of the world: every arm's runner is polled (a case that is over
+/// leaves the world), the control instants that are due are answered ([`answer`]), then every
+/// arm's pre-step bookkeeping, the world's step, and every arm's post-step bookkeeping.
+fn lane<'c, const N: usize, S, F>(
+    cases: &[Case<'c>],
     g: &Group,
     worker: usize,
     par: Parallel<'_>,
@@ -195,7 +206,8 @@ fn lane<const N: usize, S, F>(
         }
     };
     let mut world = RapierBatch::<N>::new(g.key);
-    let mut flights: Vec<Flight<N, S>> = Vec::with_capacity(g.slots);
+    let mut flights: Vec<Flight<'c, N, S>> = Vec::with_capacity(g.slots);
+    let mut batches = Batches::default();
     loop {
         while flights.len() < g.slots && !stopped() {
             let Some(i) = g.take(worker) else { break };
@@ -211,33 +223,36 @@ fn lane<const N: usize, S, F>(
             peak.fetch_max(flights.len(), Ordering::Relaxed);
         }
         let started = Instant::now();
-        let stop = stopped();
+        let stop = stopped().then_some(&STOPPED);
+        for f in flights.iter_mut() {
+            if let Poll::Control(open) = f.runner.poll(
+                &mut world.arm(f.arm),
+                f.controller.as_mut(),
+                f.traj.as_ref(),
+                &mut f.sinks.sinks(),
+                stop,
+            ) {
+                f.due = Some(open);
+            }
+        }
+        answer(&mut flights, &mut world, &mut batches);
         let mut j = 0;
         while j < flights.len() {
             let f = &mut flights[j];
-            let end = match f.left {
-                0 if stop => Some((Step::Done, true)),
-                0 => match f.runner.control_instant(
-                    &mut world.arm(f.arm),
-                    f.controller.as_mut(),
-                    f.traj.as_ref(),
-                    &mut f.sinks.sinks(),
-                ) {
-                    Step::Continue => {
-                        f.left = f.runner.steps_per_control();
-                        None
-                    }
-                    other => Some((other, false)),
-                },
-                _ => None,
-            };
-            match end {
-                Some((end, interrupted)) => {
+            let polled = f.runner.poll(
+                &mut world.arm(f.arm),
+                f.controller.as_mut(),
+                f.traj.as_ref(),
+                &mut f.sinks.sinks(),
+                stop,
+            );
+            match polled {
+                Poll::Done(end) => {
                     let f = flights.swap_remove(j);
                     world.remove(f.arm);
-                    done(f.index, f.finish(end, interrupted));
+                    done(f.index, f.finish(end));
                 }
-                None => j += 1,
+                _ => j += 1,
             }
         }
         if flights.is_empty() {
@@ -248,21 +263,89 @@ fn lane<const N: usize, S, F>(
         }
         world.step();
         let share = started.elapsed().as_secs_f64() / flights.len() as f64;
-        let mut j = 0;
-        while j < flights.len() {
-            let f = &mut flights[j];
+        for f in flights.iter_mut() {
             f.wall_s += share;
-            f.left -= 1;
-            if f.left == 0 {
-                f.runner.end_period();
-                if f.runner.sink_error().is_some() {
-                    let f = flights.swap_remove(j);
-                    world.remove(f.arm);
-                    done(f.index, f.finish(Step::Continue, false));
-                    continue;
-                }
+            f.runner.after_physics_step();
+        }
+    }
+}
+
+/// A stop flag that is set: what a lane hands its runners once it must stop.
+static STOPPED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
+
+/// The batched forms a lane has made, one per controller that has one (by the address of its
+/// spec), kept for the lane's life.
+#[derive(Default)]
+struct Batches<const N: usize> {
+    made: Vec<(usize, Option<Box<dyn BatchControl<N>>>)>,
+}
+
+impl<const N: usize> Batches<N> {
+    /// The batched form of `spec`, made on first use; `None` when it has none.
+    fn of(&mut self, spec: &ControllerSpec) -> Option<&mut Box<dyn BatchControl<N>>> {
+        let key = spec as *const ControllerSpec as usize;
+        let at = match self.made.iter().position(|(k, _)| *k == key) {
+            Some(at) => at,
+            None => {
+                self.made.push((key, spec.batch::<N>()));
+                self.made.len() - 1
             }
-            j += 1;
+        };
+        self.made[at].1.as_mut()
+    }
+}
+
+/// Answer every due control instant of a world: first, for each controller with a batched
+/// form, all of its arms that are due in one call; then every other due arm by its own
+/// controller. Each arm's runner then acts on its command, as a lone run's would.
+fn answer<const N: usize, S: CaseSinks<N>>(
+    flights: &mut [Flight<'_, N, S>],
+    world: &mut RapierBatch<N>,
+    batches: &mut Batches<N>,
+) {
+    let mut first = 0;
+    while let Some(k) =
+        (first..flights.len()).find(|&k| flights[k].due.is_some() && flights[k].command.is_none())
+    {
+        first = k + 1;
+        let spec = flights[k].spec;
+        let Some(batch) = batches.of(spec) else {
+            continue;
+        };
+        let mut arms: Vec<BatchArm<'_, N>> = flights[k..]
+            .iter_mut()
+            .filter(|f| f.due.is_some() && std::ptr::eq(f.spec, spec))
+            .map(|f| {
+                let open = f.due.expect("due");
+                BatchArm {
+                    controller: f.controller.as_mut(),
+                    sensed: open.sensed,
+                    desired: open.desired,
+                    command: Command::torque(crate::arm::VecN::zeros()),
+                }
+            })
+            .collect();
+        batch.control_batch(&mut arms);
+        let commands: Vec<Command<N>> = arms.into_iter().map(|a| a.command).collect();
+        let mine = flights[k..]
+            .iter_mut()
+            .filter(|f| f.due.is_some() && std::ptr::eq(f.spec, spec));
+        for (f, c) in mine.zip(commands) {
+            f.command = Some(c);
+        }
+    }
+    for f in flights.iter_mut() {
+        let Some(open) = f.due.take() else { continue };
+        let mut arm = world.arm(f.arm);
+        match f.command.take() {
+            Some(cmd) => {
+                let failure = f.controller.failure();
+                f.runner.act(&mut arm, cmd, failure, &mut f.sinks.sinks());
+            }
+            None => {
+                f.runner
+                    .control(&mut arm, f.controller.as_mut(), &open, &mut f.sinks.sinks());
+            }
         }
     }
 }

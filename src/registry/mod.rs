@@ -25,6 +25,7 @@
 //! This layer sits above `scenario` (a spec builds from a scenario and reads its table) and below
 //! `experiment` (which runs what the registry holds).
 
+pub mod batch;
 pub mod look;
 mod spec;
 mod typed;
@@ -47,6 +48,7 @@ macro_rules! builtins {
 // so that the paper's rows keep their places.
 builtins!(ct, schemes, oracle, adaptive, lewis);
 
+pub use batch::{BatchAnyLinks, BatchArm, BatchControl};
 pub use look::{Dash, Mark, Pen};
 pub use spec::{
     BuildAnyLinks, BuildFn, Built, CheckFn, ControllerSpec, Figure, LabelFn, RateSpec, TableSpec,

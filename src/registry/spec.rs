@@ -1,6 +1,7 @@
 //! The descriptor of one controller ([`ControllerSpec`]), and the two parts it may have: its own
 //! scenario table ([`TableSpec`]) and its learning rate ([`RateSpec`]).
 
+use super::batch::{BatchAnyLinks, BatchControl, BatchFn};
 use super::look::Pen;
 use crate::control::{Controller, ControllerId};
 use crate::error::Result;
@@ -250,6 +251,8 @@ pub struct ControllerSpec {
     figure: Option<Option<Figure>>,
     in_paper: bool,
     requires: Vec<Arc<CheckFn>>,
+    batch_two: Option<Arc<BatchFn<2>>>,
+    batch_three: Option<Arc<BatchFn<3>>>,
 }
 
 impl std::fmt::Debug for ControllerSpec {
@@ -330,7 +333,29 @@ impl ControllerSpec {
             figure: None,
             in_paper: false,
             requires: Vec::new(),
+            batch_two: None,
+            batch_three: None,
         }
+    }
+
+    /// With a batched form: commands for many arms of a batched world at one control instant
+    /// in one call (see [`super::batch`]), for arms of every supported number of links.
+    pub fn with_batch(mut self, batch: impl BatchAnyLinks) -> Self {
+        let b = Arc::new(batch);
+        let b3 = b.clone();
+        self.batch_two = Some(Arc::new(move || b.start::<2>()));
+        self.batch_three = Some(Arc::new(move || b3.start::<3>()));
+        self
+    }
+
+    /// A batched form for a world of arms of N links, if it has one.
+    pub fn batch<const N: usize>(&self) -> Option<Box<dyn BatchControl<N>>> {
+        let made: Box<dyn Any> = match N {
+            2 => Box::new(self.batch_two.as_ref()?()),
+            3 => Box::new(self.batch_three.as_ref()?()),
+            _ => return None,
+        };
+        made.downcast::<Box<dyn BatchControl<N>>>().ok().map(|b| *b)
     }
 
     /// With its own scenario table (shared with other controllers if the same `Arc` is given).

@@ -3,15 +3,25 @@
 //! The controller runs every control period T and its torque is held (zero-order hold) over the
 //! T / dt physics steps in between, as on a real robot. The desired path is sampled at control
 //! instants only.
+//!
+//! [`Runner`] is the one stepping core of armlab: a state machine for the control period that
+//! every path drives, a lone run ([`run`]), the batched world of `experiment::batch`, and the
+//! Python environments. [`Runner::poll`] says what the run needs next, a control instant's
+//! command ([`Poll::Control`]), a physics step ([`Poll::Physics`]) or nothing more
+//! ([`Poll::Done`]); the caller supplies it ([`Runner::act`], or [`Runner::before_physics_step`],
+//! the plant's or the world's step, and [`Runner::after_physics_step`]). The rules of when a run
+//! ends live here and nowhere else: a stop request at the next control instant, a sink error
+//! at the end of its period, a divergence at the instant that finds it.
 
-use super::event::{Divergence, Event, EventKind, RunEvent, bounds};
+use super::check::{divergence, state_divergence, task_state};
+use super::event::{Divergence, Event, EventKind, RunEvent};
 use super::io::{Io, IoState};
 use super::metrics::{Metrics, Summary};
 use super::sink::{Record, Sink};
 use crate::arm::VecN;
 use crate::control::{Command, Controller, ControllerId, Sensed};
 use crate::plant::{Payload, Plant, PlantView};
-use crate::trajectory::Trajectory;
+use crate::trajectory::{Desired, Trajectory};
 use nalgebra::Vector2;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -67,87 +77,60 @@ pub struct Outcome {
     pub divergence: Option<Divergence>,
 }
 
-/// The task position and velocity as the engine reports them.
-fn task_state<const N: usize>(
-    p: Vector2<f64>,
-    v: Vector2<f64>,
-    q: &VecN<N>,
-    qd: &VecN<N>,
-) -> (VecN<N>, VecN<N>) {
-    let pick = |a: Vector2<f64>, phi: f64| {
-        VecN::<N>::from_fn(|i, _| match i {
-            0 => a.x,
-            1 => a.y,
-            _ => phi,
-        })
-    };
-    (pick(p, q.sum()), pick(v, qd.sum()))
-}
-
-/// Why the state alone (before any command is known) counts as diverged, if it does: the
-/// tracking error past `max_error_m`, a non-finite joint state, or a joint rate past
-/// [`bounds::MAX_JOINT_RATE_RADPS`]. What [`Runner::act`] would find first at the instant that
-/// opens on this state, whatever the command.
-pub fn state_divergence<const N: usize>(
-    q: &VecN<N>,
-    qd: &VecN<N>,
-    e_norm: f64,
-    max_error_m: f64,
-) -> Option<Divergence> {
-    let none = Command::torque(VecN::zeros());
-    divergence(q, qd, &none, e_norm, max_error_m)
-}
-
-/// Why a state counts as diverged, if it does.
-fn divergence<const N: usize>(
-    q: &VecN<N>,
-    qd: &VecN<N>,
-    cmd: &Command<N>,
-    e_norm: f64,
-    max_error_m: f64,
-) -> Option<Divergence> {
-    if e_norm > max_error_m {
-        return Some(Divergence::TrackingError {
-            e_m: e_norm,
-            limit_m: max_error_m,
-        });
-    }
-    if !(q.iter().chain(qd.iter()).all(|x| x.is_finite())) {
-        return Some(Divergence::NonFiniteState);
-    }
-    // Every part of the command, as any controller (a user's included) may return them: a
-    // NaN U, F or v is as much a divergence as a NaN torque, and would poison the summary.
-    let parts = [&cmd.tau, &cmd.phi, &cmd.u, &cmd.f, &cmd.v];
-    if !parts.iter().all(|p| p.iter().all(|x| x.is_finite())) {
-        return Some(Divergence::NonFiniteCommand);
-    }
-    if qd.amax() > bounds::MAX_JOINT_RATE_RADPS {
-        return Some(Divergence::JointRate { radps: qd.amax() });
-    }
-    if !(cmd.param_l1 <= bounds::MAX_PARAM_L1) {
-        return Some(Divergence::Parameters { l1: cmd.param_l1 });
-    }
-    None
-}
-
-/// What one control period ended in.
+/// What one control period ended in ([`Runner::step`]).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Step {
     /// The period ran; the run goes on.
     Continue,
-    /// The run reached its duration.
+    /// The run reached its duration (or was stopped, or a sink failed).
     Done,
     /// The state diverged, for this reason; the run is over.
     Diverged(Divergence),
 }
 
-/// The loop's state, advanced one control period at a time by [`Runner::step`].
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum End {
+    /// It reached its duration.
+    Finished,
+    /// It diverged, for this reason, at the instant [`Runner::act`] found it.
+    Diverged(Divergence),
+    /// A stop request ended it at a control instant.
+    Interrupted,
+    /// A sink failed; the run ended at the end of that period (the error comes from
+    /// [`Runner::finish`]).
+    SinkFailed,
+}
+
+/// An open control instant: what the controller is to answer.
+#[derive(Clone, Copy, Debug)]
+pub struct Instant<const N: usize> {
+    /// The sensed state (after noise and delay).
+    pub sensed: Sensed<N>,
+    /// The desired state.
+    pub desired: Desired<N>,
+}
+
+/// What a run needs next ([`Runner::poll`]).
+#[derive(Clone, Debug)]
+pub enum Poll<const N: usize> {
+    /// A control instant is open: give its command with [`Runner::act`].
+    Control(Instant<N>),
+    /// A physics step of the period is due: [`Runner::before_physics_step`], the plant's (or the
+    /// world's) step, then [`Runner::after_physics_step`].
+    Physics,
+    /// The run is over; close it with [`Runner::finish`].
+    Done(End),
+}
+
+/// The loop's state: one run's control periods, advanced by whoever drives it.
 ///
-/// It owns only bookkeeping (clock, events, I/O effects, metrics); plant, controller, path and
-/// sinks are lent to each call, so the same pieces can be driven step by step (benchmarks), to
-/// the end ([`run`]), or as one arm of many sharing a physics world: [`Runner::control_instant`]
-/// and [`Runner::before_physics_step`] need only a [`PlantView`], which an arm of a
-/// [`RapierBatch`](crate::plant::RapierBatch) is, while the world steps every arm at once.
+/// It owns only bookkeeping (clock, events, I/O effects, metrics, and where the period stands);
+/// plant, controller, path and sinks are lent to each call, so the same core runs a case alone
+/// ([`run`]), as one arm of many sharing a physics world (every call needs only a
+/// [`PlantView`], which an arm of a [`RapierBatch`](crate::plant::RapierBatch) is, while the
+/// world steps every arm at once), or driven from outside with actions (a Gymnasium
+/// environment).
 pub struct Runner<const N: usize> {
     cfg: RunConfig<N>,
     k: usize,
@@ -166,6 +149,12 @@ pub struct Runner<const N: usize> {
     pending: Option<VecN<N>>,
     /// Physics steps taken in the current control period.
     in_period: usize,
+    /// Physics steps left in the current period (0: none is due).
+    left: usize,
+    /// The instant opened by [`Runner::poll`] and not yet answered.
+    open: Option<Instant<N>>,
+    /// How the run ended, once it has.
+    over: Option<End>,
 }
 
 /// Hand an event to every sink, keeping the first error.
@@ -202,6 +191,9 @@ impl<const N: usize> Runner<N> {
             sink_error: None,
             pending: None,
             in_period: 0,
+            left: 0,
+            open: None,
+            over: None,
         }
     }
 
@@ -287,60 +279,109 @@ impl<const N: usize> Runner<N> {
         }
     }
 
-    /// The control instant that opens a period: events, sensing, control, actuation, the record,
-    /// the divergence check. [`Step::Continue`] means the held torque is set and the period's
-    /// physics steps are due ([`Runner::before_physics_step`], then [`Runner::end_period`]).
-    pub fn control_instant(
+    /// What the run needs next. Between periods (no physics step due, no instant open) this is
+    /// where a run ends: a sink that failed ends it ([`End::SinkFailed`]), then a stop request
+    /// ([`End::Interrupted`]), then its duration ([`End::Finished`]); otherwise the next control
+    /// instant opens (its events are applied, with `controller` for the learning switches, and
+    /// its state sensed) and is returned until [`Runner::act`] answers it. Asking again changes
+    /// nothing.
+    pub fn poll(
         &mut self,
         plant: &mut dyn PlantView<N>,
         controller: &mut dyn Controller<N>,
         traj: &dyn Trajectory<N>,
         sinks: &mut [&mut dyn Sink<N>],
-    ) -> Step {
-        let Some((sensed, desired)) = self.sense(plant, controller, traj, sinks) else {
-            return Step::Done;
+        stop: Option<&AtomicBool>,
+    ) -> Poll<N> {
+        if let Some(end) = &self.over {
+            return Poll::Done(end.clone());
+        }
+        if let Some(open) = self.open {
+            return Poll::Control(open);
+        }
+        if self.left > 0 {
+            return Poll::Physics;
+        }
+        let end = if self.sink_error.is_some() {
+            Some(End::SinkFailed)
+        } else if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            Some(End::Interrupted)
+        } else if self.k >= self.cfg.timing.control_steps() {
+            Some(End::Finished)
+        } else {
+            None
         };
-        let cmd = controller.control(&sensed, &desired);
-        let failure = controller.failure();
-        self.finish_instant(plant, &desired, cmd, failure, sinks)
-    }
-
-    /// The first half of a control instant, for a controller driven from outside the loop (a
-    /// Gymnasium environment): the events due, then the sensed and desired state the controller
-    /// is to answer; `None` when the run has reached its duration. [`Runner::act`] completes
-    /// the instant with the command.
-    pub fn sense(
-        &mut self,
-        plant: &mut dyn PlantView<N>,
-        controller: &mut dyn Controller<N>,
-        traj: &dyn Trajectory<N>,
-        sinks: &mut [&mut dyn Sink<N>],
-    ) -> Option<(Sensed<N>, crate::trajectory::Desired<N>)> {
-        if self.k >= self.cfg.timing.control_steps() {
-            return None;
+        if let Some(end) = end {
+            self.over = Some(end.clone());
+            return Poll::Done(end);
         }
         let t = self.time_s();
         self.apply_events(t, plant, controller, sinks);
         let (q_s, qd_s) = self.io.sense(&plant.q(), &plant.qd());
-        let sensed = Sensed {
-            t_s: t,
-            q: q_s,
-            qd: qd_s,
-            saturated: self.saturated,
+        let open = Instant {
+            sensed: Sensed {
+                t_s: t,
+                q: q_s,
+                qd: qd_s,
+                saturated: self.saturated,
+            },
+            desired: traj.sample(t),
         };
-        Some((sensed, traj.sample(t)))
+        self.open = Some(open);
+        Poll::Control(open)
     }
 
-    /// The second half of a control instant begun by [`Runner::sense`]: actuation of `cmd`, the
-    /// record, the divergence check, as [`Runner::control_instant`] does.
+    /// Why the state of the open instant has diverged whatever the command, if it has (the
+    /// tracking error, a non-finite state, a joint rate past the bound): what [`Runner::act`]
+    /// will find there. An environment ends its episode on the step that led to it.
+    pub fn open_divergence(&self, plant: &dyn PlantView<N>) -> Option<Divergence> {
+        let open = self.open.as_ref()?;
+        let (q, qd) = (plant.q(), plant.qd());
+        let (x, _) = task_state(plant.ee_position(), plant.ee_velocity(), &q, &qd);
+        state_divergence(&q, &qd, (open.desired.x - x).norm(), self.cfg.max_error_m)
+    }
+
+    /// Answer the open instant with the controller's command (and its own report that it
+    /// failed, which ends the run): actuation, the record, the divergence check. Then the
+    /// period's physics steps are due ([`Poll::Physics`]), or the run is over
+    /// ([`Poll::Done`], diverged).
+    ///
+    /// # Panics
+    /// When no instant is open ([`Runner::poll`] did not return [`Poll::Control`]).
     pub fn act(
         &mut self,
         plant: &mut dyn PlantView<N>,
-        desired: &crate::trajectory::Desired<N>,
         cmd: Command<N>,
+        failure: Option<String>,
         sinks: &mut [&mut dyn Sink<N>],
-    ) -> Step {
-        self.finish_instant(plant, desired, cmd, None, sinks)
+    ) -> Poll<N> {
+        let open = self
+            .open
+            .take()
+            .expect("act answers the instant that poll opened");
+        match self.finish_instant(plant, &open.desired, cmd, failure, sinks) {
+            Some(why) => {
+                self.over = Some(End::Diverged(why.clone()));
+                Poll::Done(End::Diverged(why))
+            }
+            None => {
+                self.left = self.cfg.timing.steps_per_control();
+                Poll::Physics
+            }
+        }
+    }
+
+    /// [`Runner::act`] with `controller`'s command for the open instant.
+    pub fn control(
+        &mut self,
+        plant: &mut dyn PlantView<N>,
+        controller: &mut dyn Controller<N>,
+        open: &Instant<N>,
+        sinks: &mut [&mut dyn Sink<N>],
+    ) -> Poll<N> {
+        let cmd = controller.control(&open.sensed, &open.desired);
+        let failure = controller.failure();
+        self.act(plant, cmd, failure, sinks)
     }
 
     /// Actuation, record and divergence check; `failure` is the controller's own report that it
@@ -348,11 +389,11 @@ impl<const N: usize> Runner<N> {
     fn finish_instant(
         &mut self,
         plant: &mut dyn PlantView<N>,
-        desired: &crate::trajectory::Desired<N>,
+        desired: &Desired<N>,
         cmd: Command<N>,
         failure: Option<String>,
         sinks: &mut [&mut dyn Sink<N>],
-    ) -> Step {
+    ) -> Option<Divergence> {
         let t = self.time_s();
         let desired = *desired;
         let (q, qd) = (plant.q(), plant.qd());
@@ -396,7 +437,7 @@ impl<const N: usize> Runner<N> {
                 t,
                 &RunEvent::Diverged(why.clone()),
             );
-            return Step::Diverged(why);
+            return Some(why);
         }
         self.metrics.add(
             t,
@@ -411,7 +452,7 @@ impl<const N: usize> Runner<N> {
         } else {
             self.pending = Some(tau_applied);
         }
-        Step::Continue
+        None
     }
 
     /// Ready the plant for its next physics step: the period's torque once `io.delay_steps`
@@ -433,9 +474,18 @@ impl<const N: usize> Runner<N> {
         self.steps += 1;
     }
 
-    /// Close the control period whose physics steps have all been taken.
-    pub fn end_period(&mut self) {
-        self.k += 1;
+    /// After a physics step of the period: the period ends with its last one.
+    pub fn after_physics_step(&mut self) {
+        debug_assert!(self.left > 0, "a physics step was due");
+        self.left = self.left.saturating_sub(1);
+        if self.left == 0 {
+            self.k += 1;
+        }
+    }
+
+    /// Physics steps left in the current period (0 when none is due).
+    pub fn physics_left(&self) -> usize {
+        self.left
     }
 
     /// Physics step dt, in s.
@@ -448,7 +498,8 @@ impl<const N: usize> Runner<N> {
         self.cfg.timing.steps_per_control()
     }
 
-    /// One control period: the control instant, then the physics steps of the hold.
+    /// One control period on a plant of its own, with `controller`: the control instant, then
+    /// the physics steps of the hold (the core driven for a benchmark or a test).
     pub fn step(
         &mut self,
         plant: &mut dyn Plant<N>,
@@ -456,17 +507,24 @@ impl<const N: usize> Runner<N> {
         traj: &dyn Trajectory<N>,
         sinks: &mut [&mut dyn Sink<N>],
     ) -> Step {
-        let step = self.control_instant(plant, controller, traj, sinks);
-        if step != Step::Continue {
-            return step;
-        }
         let dt = self.physics_dt_s();
-        for _ in 0..self.steps_per_control() {
-            self.before_physics_step(plant);
-            plant.step(dt);
+        loop {
+            match self.poll(plant, controller, traj, sinks, None) {
+                Poll::Control(open) => {
+                    self.control(plant, controller, &open, sinks);
+                }
+                Poll::Physics => {
+                    self.before_physics_step(plant);
+                    plant.step(dt);
+                    self.after_physics_step();
+                    if self.left == 0 {
+                        return Step::Continue;
+                    }
+                }
+                Poll::Done(End::Diverged(why)) => return Step::Diverged(why),
+                Poll::Done(_) => return Step::Done,
+            }
         }
-        self.end_period();
-        Step::Continue
     }
 
     /// The summary so far.
@@ -480,21 +538,21 @@ impl<const N: usize> Runner<N> {
         )
     }
 
-    /// Close a run: the `interrupted` event if it was stopped, the summary, every sink's
-    /// `finish`, and the first sink error if any.
+    /// Close a run that ended in `end`: the `interrupted` event if it was stopped, the summary,
+    /// every sink's `finish`, and the first sink error if any.
     pub fn finish(
         &mut self,
-        end: Step,
-        interrupted: bool,
+        end: End,
         wall_s: f64,
         sinks: &mut [&mut dyn Sink<N>],
     ) -> anyhow::Result<Outcome> {
+        let interrupted = end == End::Interrupted;
         if interrupted {
             let t = self.time_s();
             emit_event(sinks, &mut self.sink_error, t, &RunEvent::Interrupted);
         }
         let divergence = match end {
-            Step::Diverged(why) => Some(why),
+            End::Diverged(why) => Some(why),
             _ => None,
         };
         let summary = self.summary(divergence.is_some(), wall_s);
@@ -529,17 +587,20 @@ pub fn run<const N: usize>(
 ) -> anyhow::Result<Outcome> {
     let started = std::time::Instant::now();
     let mut runner = Runner::new(cfg);
-    let mut interrupted = false;
+    let dt = runner.physics_dt_s();
     let end = loop {
-        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-            interrupted = true;
-            break Step::Done;
-        }
-        match runner.step(plant, controller, traj, sinks) {
-            Step::Continue if runner.sink_error.is_none() => {}
-            other => break other,
+        match runner.poll(plant, controller, traj, sinks, stop) {
+            Poll::Control(open) => {
+                runner.control(plant, controller, &open, sinks);
+            }
+            Poll::Physics => {
+                runner.before_physics_step(plant);
+                plant.step(dt);
+                runner.after_physics_step();
+            }
+            Poll::Done(end) => break end,
         }
     };
     let wall_s = started.elapsed().as_secs_f64();
-    runner.finish(end, interrupted, wall_s, sinks)
+    runner.finish(end, wall_s, sinks)
 }
