@@ -190,7 +190,7 @@ pub fn margins_table(m: &[crate::experiment::margins::Margin]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| scenario | scheme | own η | working η | best η | best late RMS (mm) | ct late RMS (mm) | margin | regret |"
+        "| scenario | scheme | own rate | working rate | best rate | best late RMS (mm) | ct late RMS (mm) | margin | regret |"
     );
     let _ = writeln!(s, "|---|---|---:|---|---:|---:|---:|---:|---:|");
     let num = |x: Option<f64>| x.map(crate::text::short).unwrap_or_else(|| "—".into());
@@ -254,7 +254,10 @@ pub fn tune_table(c: &[crate::experiment::tune::Choice]) -> String {
             // The best rate of the grid; when even it fails somewhere, the fragment keeps the
             // base's rate instead, and the table says so in both columns.
             if x.kept_base {
-                format!("base's (best of the grid: {})", x.eta)
+                match x.grid_best {
+                    Some(g) => format!("base's {} (best of the grid: {g})", x.eta),
+                    None => format!("base's {} (no rate of the grid works anywhere)", x.eta),
+                }
             } else {
                 x.eta.to_string()
             },

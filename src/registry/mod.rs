@@ -25,8 +25,10 @@
 //! This layer sits above `scenario` (a spec builds from a scenario and reads its table) and below
 //! `experiment` (which runs what the registry holds).
 
+pub mod batch;
 pub mod look;
 mod spec;
+mod typed;
 
 /// Declares each built-in controller's file and lists its `specs()`, in the tables' order.
 macro_rules! builtins {
@@ -46,6 +48,7 @@ macro_rules! builtins {
 // so that the paper's rows keep their places.
 builtins!(ct, schemes, oracle, adaptive, lewis);
 
+pub use batch::{BatchAnyLinks, BatchArm, BatchControl};
 pub use look::{Dash, Mark, Pen};
 pub use spec::{
     BuildAnyLinks, BuildFn, Built, CheckFn, ControllerSpec, Figure, LabelFn, RateSpec, TableSpec,
@@ -98,6 +101,9 @@ impl Registry {
                 self.names().join(", ")
             )));
         }
+        if let Some(r) = spec.rate() {
+            r.check(name).map_err(Error::Input)?;
+        }
         if spec.rate().is_some() && spec.table().is_none() {
             return Err(Error::input(format!(
                 "controller `{name}`: a learning rate needs the controller's own table to set it in"
@@ -131,8 +137,9 @@ impl Registry {
     pub fn find(&self, name: &str) -> Result<&Arc<ControllerSpec>> {
         self.get(name).ok_or_else(|| {
             Error::input(format!(
-                "no controller `{name}`: expected one of {}",
-                self.names().join(", ")
+                "no controller `{name}`: expected one of {}{}",
+                self.names().join(", "),
+                crate::text::suggest(name, self.names())
             ))
         })
     }
@@ -173,12 +180,13 @@ impl Registry {
     /// registered controller, and every controller of `runs` can run on it. `file` names the
     /// scenario in errors.
     pub fn check(&self, sc: &Scenario, file: &str, runs: &[Arc<ControllerSpec>]) -> Result<()> {
+        self.check_known(sc, file)?;
         for key in sc.controller.tables.keys() {
-            let Some(owner) = self
+            let owned = self
                 .specs
                 .iter()
-                .find(|s| s.table().is_some_and(|t| t.key() == key))
-            else {
+                .any(|s| s.table().is_some_and(|t| t.key() == key));
+            if !owned {
                 let mut known: Vec<&str> = self
                     .specs
                     .iter()
@@ -190,14 +198,13 @@ impl Registry {
                     &crate::scenario::validate::bad(
                         format!("controller.{key}"),
                         format!(
-                            "the table of a registered controller ({})",
-                            known.join(", ")
+                            "the table of a registered controller ({}){}",
+                            known.join(", "),
+                            crate::text::suggest(key, known.iter().copied())
                         ),
                     ),
                 ));
-            };
-            let table = owner.table().expect("found by its table");
-            table.check(sc).map_err(|b| sc.bad_input(file, &b))?;
+            }
         }
         let own = self.get(&sc.controller.scheme).ok_or_else(|| {
             sc.bad_input(
@@ -205,15 +212,38 @@ impl Registry {
                 &crate::scenario::validate::bad(
                     "controller.scheme",
                     format!(
-                        "one of {}, got \"{}\"",
+                        "one of {}, got \"{}\"{}",
                         self.names().join(", "),
-                        sc.controller.scheme
+                        sc.controller.scheme,
+                        crate::text::suggest(&sc.controller.scheme, self.names())
                     ),
                 ),
             )
         })?;
         for s in std::iter::once(own).chain(runs) {
             s.check(sc).map_err(|b| sc.bad_input(file, &b))?;
+        }
+        Ok(())
+    }
+
+    /// Check what of `sc` the controllers of this registry own, and only that: each
+    /// `[controller.*]` table one of them owns, by its code, and the scenario's own controller
+    /// if it is one of them. A table or a `controller.scheme` that names no controller here is
+    /// left for a registry that has it ([`Registry::check`] refuses them): how a scenario is
+    /// checked before the controllers that will run on it are known (the Python bindings, whose
+    /// users register theirs with each call).
+    pub fn check_known(&self, sc: &Scenario, file: &str) -> Result<()> {
+        for key in sc.controller.tables.keys() {
+            let owner = self
+                .specs
+                .iter()
+                .find_map(|s| s.table().filter(|t| t.key() == key));
+            if let Some(table) = owner {
+                table.check(sc).map_err(|b| sc.bad_input(file, &b))?;
+            }
+        }
+        if let Some(own) = self.get(&sc.controller.scheme) {
+            own.check(sc).map_err(|b| sc.bad_input(file, &b))?;
         }
         Ok(())
     }
@@ -296,6 +326,44 @@ mod tests {
             .to_string();
         assert!(msg.contains("letters, digits"), "{msg}");
         assert!(Registry::builtin().with(spec("pd_gravity")).is_ok());
+    }
+
+    #[test]
+    fn a_rate_range_that_is_not_finite_ordered_and_bounded_is_refused() {
+        // `inf` made the scan's grid a "capacity overflow" panic (issue 28); 1e-300..1e300 and
+        // 5e-324..1 asked for a grid of thousands of points per scenario.
+        let spec = |lo: f64, hi: f64| {
+            let t = TableSpec::new("mine", "k = 1.0".parse().unwrap(), |_| Ok(()));
+            ControllerSpec::new("mine", "x", |_| Err(Error::input("unused")))
+                .with_table(t)
+                .with_rate(RateSpec::new(&["k"], "k", lo, hi))
+        };
+        for (lo, hi) in [
+            (1.0, f64::INFINITY),
+            (f64::NAN, 1.0),
+            (1e-300, 1e300),
+            (5e-324, 1.0),
+            (0.0, 1.0),
+            (-1.0, 1.0),
+            (2.0, 1.0),
+            (1.0, 1.0),
+        ] {
+            let msg = Registry::builtin()
+                .with(spec(lo, hi))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                msg.contains("controller `mine`: rate range: expected"),
+                "[{lo}, {hi}]: {msg}"
+            );
+        }
+        assert!(Registry::builtin().with(spec(1e-6, 1e6)).is_ok());
+        // Every built-in's range passes the same rule.
+        for s in Registry::builtin().all() {
+            if let Some(r) = s.rate() {
+                r.check(s.name()).unwrap();
+            }
+        }
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! The descriptor of one controller ([`ControllerSpec`]), and the two parts it may have: its own
 //! scenario table ([`TableSpec`]) and its learning rate ([`RateSpec`]).
 
+use super::batch::{BatchAnyLinks, BatchControl, BatchFn};
 use super::look::Pen;
 use crate::control::{Controller, ControllerId};
 use crate::error::Result;
@@ -39,6 +40,8 @@ pub struct TableSpec {
     key: String,
     defaults: toml::Table,
     check: Arc<CheckFn>,
+    /// Read as its defaults' types: an integer where the default is a float is a float.
+    typed: bool,
 }
 
 impl TableSpec {
@@ -53,7 +56,25 @@ impl TableSpec {
             key: key.into(),
             defaults,
             check: Arc::new(check),
+            typed: false,
         }
+    }
+
+    /// A table whose schema is its defaults, for a controller that has no type of its own to
+    /// read it into (a Python controller's `params`): a key the defaults lack is refused, as
+    /// serde's `deny_unknown_fields` refuses one (with a "did you mean"), and so is a value of
+    /// another kind than its default's (a string for a number, a table for a list). An integer
+    /// stands for a float, and [`TableSpec::effective`] reads it as one.
+    pub fn typed_by_defaults(key: &str, defaults: toml::Table) -> Self {
+        let path = format!("controller.{key}");
+        let schema = defaults.clone();
+        let own = key.to_string();
+        let mut t = Self::new(key, defaults, move |sc| match sc.controller_table(&own) {
+            Some(given) => super::typed::conforms(&path, given, &schema),
+            None => Ok(()),
+        });
+        t.typed = true;
+        t
     }
 
     /// A table whose defaults are those of the paper scenario (`scenarios/paper.toml`), the one
@@ -86,11 +107,15 @@ impl TableSpec {
         &self.defaults
     }
 
-    /// The table in effect on `sc`: its own keys merged over the defaults.
+    /// The table in effect on `sc`: its own keys merged over the defaults (for a table
+    /// [typed by its defaults](TableSpec::typed_by_defaults), read as their types).
     pub fn effective(&self, sc: &Scenario) -> toml::Table {
         let mut t = self.defaults.clone();
         if let Some(own) = sc.controller_table(&self.key) {
             crate::scenario::load::deep_merge(&mut t, own.clone());
+        }
+        if self.typed {
+            super::typed::as_types_of(&mut t, &self.defaults);
         }
         t
     }
@@ -105,7 +130,10 @@ impl TableSpec {
             } else {
                 format!("{}.{rel}", self.path())
             };
-            Bad::said(key, e.inner().to_string().trim())
+            Bad::said(
+                key,
+                crate::text::with_suggestion(e.inner().to_string().trim()),
+            )
         })
     }
 
@@ -135,7 +163,14 @@ pub struct RateSpec {
 }
 
 impl RateSpec {
-    /// A rate set by `keys` (the first is the rate), scanned over [lo, hi].
+    /// Most decades a scan range may span: the built-ins span 7, and at the command line's
+    /// finest grid (32 points a decade) 12 decades are 385 runs per scenario. A wider range is
+    /// a typo (or `inf`), and its grid would not fit in memory.
+    pub const MAX_DECADES: f64 = 12.0;
+
+    /// A rate set by `keys` (the first is the rate), scanned over [lo, hi]; see
+    /// [`RateSpec::check`] for the ranges [`Registry::register`](super::Registry::register)
+    /// accepts.
     pub fn new(keys: &[&str], symbol: &str, lo: f64, hi: f64) -> Self {
         Self {
             keys: keys.iter().map(|k| k.to_string()).collect(),
@@ -144,6 +179,32 @@ impl RateSpec {
             hi,
             step_scale_key: None,
         }
+    }
+
+    /// Check the scan range: finite, 0 < lo < hi, and at most [`RateSpec::MAX_DECADES`]
+    /// decades wide (so that its grid has a bounded number of points); and at least one key.
+    /// The message says what was expected, for the controller `name`.
+    pub fn check(&self, name: &str) -> std::result::Result<(), String> {
+        let (lo, hi) = (self.lo, self.hi);
+        if self.keys.is_empty() || self.keys.iter().any(|k| k.trim().is_empty()) {
+            return Err(format!(
+                "controller `{name}`: a learning rate needs the key of its table that sets it"
+            ));
+        }
+        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo) {
+            return Err(format!(
+                "controller `{name}`: rate range: expected finite bounds with 0 < lo < hi, got [{lo}, {hi}]"
+            ));
+        }
+        if (hi / lo).log10() > Self::MAX_DECADES {
+            return Err(format!(
+                "controller `{name}`: rate range: expected at most {} decades (hi/lo ≤ 1e{}), got [{lo}, {hi}] ({:.3e})",
+                Self::MAX_DECADES,
+                Self::MAX_DECADES,
+                hi / lo
+            ));
+        }
+        Ok(())
     }
 
     /// With a key that multiplies the effective step (see [`RateSpec::step_scale_key`]).
@@ -190,6 +251,8 @@ pub struct ControllerSpec {
     figure: Option<Option<Figure>>,
     in_paper: bool,
     requires: Vec<Arc<CheckFn>>,
+    batch_two: Option<Arc<BatchFn<2>>>,
+    batch_three: Option<Arc<BatchFn<3>>>,
 }
 
 impl std::fmt::Debug for ControllerSpec {
@@ -270,7 +333,29 @@ impl ControllerSpec {
             figure: None,
             in_paper: false,
             requires: Vec::new(),
+            batch_two: None,
+            batch_three: None,
         }
+    }
+
+    /// With a batched form: commands for many arms of a batched world at one control instant
+    /// in one call (see [`super::batch`]), for arms of every supported number of links.
+    pub fn with_batch(mut self, batch: impl BatchAnyLinks) -> Self {
+        let b = Arc::new(batch);
+        let b3 = b.clone();
+        self.batch_two = Some(Arc::new(move || b.start::<2>()));
+        self.batch_three = Some(Arc::new(move || b3.start::<3>()));
+        self
+    }
+
+    /// A batched form for a world of arms of N links, if it has one.
+    pub fn batch<const N: usize>(&self) -> Option<Box<dyn BatchControl<N>>> {
+        let made: Box<dyn Any> = match N {
+            2 => Box::new(self.batch_two.as_ref()?()),
+            3 => Box::new(self.batch_three.as_ref()?()),
+            _ => return None,
+        };
+        made.downcast::<Box<dyn BatchControl<N>>>().ok().map(|b| *b)
     }
 
     /// With its own scenario table (shared with other controllers if the same `Arc` is given).
