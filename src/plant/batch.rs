@@ -1,8 +1,8 @@
 //! Many arms in one rapier world, stepped together: the same physics as one [`RapierArm`] per
 //! world, at a lower cost per arm-step.
 //!
-//! Each arm is exactly what [`RapierArm`] builds (its own fixed root, its own multibody, no
-//! colliders), so rapier's solver never couples two of them: every arm's state after every step
+//! Each arm is exactly what [`RapierArm`] builds (its own fixed root, its own multibody, and
+//! colliders that meet only the same arm's), so rapier's solver never couples two of them: every arm's state after every step
 //! is bit-identical to the same arm alone in its own world (`tests/batch.rs` checks this, with
 //! limits, friction, payloads and force pulses, and with arms leaving and joining mid-run).
 //! What the arms share is the per-world part of a step (the pipeline's stages, island and solver
@@ -30,8 +30,9 @@
 //! assert_eq!(batch.arm(b).time_s(), alone.time_s());
 //! ```
 
-use super::rapier::{ArmBodies, new_world};
-use super::{ArmSpec, JointFriction, Payload, PlantView, RapierSettings};
+use super::bodies::{ArmBodies, SameArm};
+use super::rapier::new_world;
+use super::{ArmSpec, Hidden, JointFriction, Payload, PlantView, RapierSettings};
 use crate::arm::VecN;
 use nalgebra::Vector2;
 use rapier2d_f64::prelude as rp;
@@ -101,6 +102,8 @@ pub struct RapierBatch<const N: usize> {
     /// The arms, by slot; `None` is a free slot.
     slots: Vec<Option<ArmBodies<N>>>,
     len: usize,
+    /// The tag of the next arm's colliders: every arm gets its own, so that arms never touch.
+    next_tag: u128,
 }
 
 impl<const N: usize> RapierBatch<N> {
@@ -111,6 +114,7 @@ impl<const N: usize> RapierBatch<N> {
             key,
             slots: Vec::new(),
             len: 0,
+            next_tag: 0,
         }
     }
 
@@ -140,7 +144,8 @@ impl<const N: usize> RapierBatch<N> {
             spec.arm.gravity_mps2,
             self.key.gravity_mps2()
         );
-        let arm = ArmBodies::insert(&mut self.world, spec);
+        let arm = ArmBodies::insert(&mut self.world, spec, self.next_tag);
+        self.next_tag += 1;
         self.len += 1;
         match self.slots.iter().position(Option::is_none) {
             Some(i) => {
@@ -177,7 +182,7 @@ impl<const N: usize> RapierBatch<N> {
         }
         let dt = self.key.dt_s();
         self.world.integration_parameters.dt = dt;
-        self.world.step();
+        self.world.step_with_events(&SameArm, &());
         for arm in self.slots.iter_mut().flatten() {
             arm.time_s += dt;
         }
@@ -225,5 +230,13 @@ impl<const N: usize> PlantView<N> for BatchArm<'_, N> {
 
     fn set_external_force(&mut self, force_n: Vector2<f64>) {
         self.arm.set_external_force(force_n);
+    }
+
+    fn sensed_state(&self) -> (VecN<N>, VecN<N>) {
+        self.arm.sensed(self.world)
+    }
+
+    fn hidden(&self) -> Hidden<N> {
+        self.arm.hidden(self.world)
     }
 }

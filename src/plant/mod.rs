@@ -1,15 +1,26 @@
 //! The plants a controller acts on, behind two small traits ([`PlantView`] to read and drive an
 //! arm, [`Plant`] to also step it): the true rapier2d multibody arm ([`RapierArm`]), many such
 //! arms sharing one rapier world ([`RapierBatch`]), and an RK4 integration of the analytic model
-//! ([`AnalyticArm`]) that serves as the reference and the speed limit.
+//! ([`AnalyticArm`]) that serves as the reference and the speed limit. A true arm may have
+//! structural effects the model lacks ([`structure`]: rotors and gears, elastic or with backlash,
+//! a pendulum, a wall, bending links, rotor inertia); their states are the plant's [`Hidden`]
+//! states.
 
 pub mod batch;
+mod bodies;
+pub mod hidden;
 pub mod rapier;
 pub mod rk4;
+mod state;
+pub mod structure;
 
 pub use batch::{ArmId, BatchArm, RapierBatch, WorldKey};
+pub use hidden::{Hidden, HiddenKinds};
 pub use rapier::{RapierArm, RapierSettings};
 pub use rk4::{AnalyticArm, AnalyticPlantError};
+pub use structure::{
+    Contact, Coupling, Drive, FlexibleLinks, MAX_SEGMENT_JOINTS, Measure, Pendulum, Structure,
+};
 
 use crate::arm::{Arm, VecN};
 use nalgebra::Vector2;
@@ -63,6 +74,8 @@ pub struct ArmSpec<const N: usize> {
     pub q0: VecN<N>,
     /// Initial joint rates, in rad/s.
     pub qd0: VecN<N>,
+    /// Bodies and joints the model does not have (none by default).
+    pub structure: Structure<N>,
 }
 
 impl<const N: usize> ArmSpec<N> {
@@ -74,6 +87,7 @@ impl<const N: usize> ArmSpec<N> {
             limits: [None; N],
             q0,
             qd0: VecN::zeros(),
+            structure: Structure::default(),
         }
     }
 
@@ -107,6 +121,15 @@ pub trait PlantView<const N: usize> {
     fn set_joint_friction(&mut self, joint: usize, friction: JointFriction);
     /// Hold an external force, in N, on the end effector until it is set again.
     fn set_external_force(&mut self, force_n: Vector2<f64>);
+    /// The joint angles and rates the controller's encoders read, in rad and rad/s: q and q̇,
+    /// unless the arm's drives are measured at the motor (see [`Measure`]).
+    fn sensed_state(&self) -> (VecN<N>, VecN<N>) {
+        (self.q(), self.qd())
+    }
+    /// The states the controller's model does not have (none for a rigid arm).
+    fn hidden(&self) -> Hidden<N> {
+        Hidden::default()
+    }
 }
 
 /// A simulated arm that steps itself: joint torques in, sensed joint and end-effector state out.

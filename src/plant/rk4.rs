@@ -6,8 +6,9 @@ use nalgebra::Vector2;
 
 /// The reference plant: the analytic model integrated with classic fourth-order Runge–Kutta.
 ///
-/// It models viscous joint friction and payloads exactly; it has no Coulomb friction and no joint
-/// limits (both are non-smooth and belong to the engine), and [`AnalyticArm::new`] refuses them.
+/// It models viscous joint friction and payloads exactly; it has no Coulomb friction, no joint
+/// limits (both are non-smooth and belong to the engine) and no structural effect (it is the
+/// rigid model), and [`AnalyticArm::new`] refuses them.
 #[derive(Clone, Debug)]
 pub struct AnalyticArm<const N: usize> {
     spec: ArmSpec<N>,
@@ -30,11 +31,17 @@ pub enum AnalyticPlantError {
     /// A joint limit is set.
     #[error("the RK4 reference plant has no joint limits (joint {0}); use the rapier plant")]
     Limits(usize),
+    /// A structural effect (a rotor, a pendulum, a wall, bending links, armature) is set.
+    #[error("the RK4 reference plant is the rigid model and has no {0}; use the rapier plant")]
+    Structural(&'static str),
 }
 
 impl<const N: usize> AnalyticArm<N> {
     /// An RK4 plant for `spec`; fails if the spec asks for Coulomb friction or joint limits.
     pub fn new(spec: ArmSpec<N>) -> Result<Self, AnalyticPlantError> {
+        if let Some(name) = spec.structure.effect_names().first() {
+            return Err(AnalyticPlantError::Structural(name));
+        }
         for i in 0..N {
             if spec.friction[i].coulomb_nm != 0.0 {
                 return Err(AnalyticPlantError::Coulomb(i));

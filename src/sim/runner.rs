@@ -292,7 +292,8 @@ impl<const N: usize> Runner<N> {
         }
         let t = self.time_s();
         self.apply_events(t, plant, controller, sinks);
-        let (q_s, qd_s) = self.io.sense(&plant.q(), &plant.qd());
+        let (q_m, qd_m) = plant.sensed_state();
+        let (q_s, qd_s) = self.io.sense(&q_m, &qd_m);
         let sensed = Sensed {
             t_s: t,
             q: q_s,
@@ -350,6 +351,7 @@ impl<const N: usize> Runner<N> {
             e_norm: e.norm(),
             cmd,
             controller: self.cfg.controller,
+            hidden: plant.hidden(),
         };
         for s in sinks.iter_mut() {
             if let Err(err) = s.record(&rec) {

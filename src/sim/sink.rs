@@ -5,6 +5,7 @@ use super::event::RunEvent;
 use super::metrics::Summary;
 use crate::arm::VecN;
 use crate::control::{Command, ControllerId};
+use crate::plant::Hidden;
 use crate::trajectory::Desired;
 
 /// Everything logged at one control instant.
@@ -32,6 +33,8 @@ pub struct Record<const N: usize> {
     pub cmd: Command<N>,
     /// The controller that produced it.
     pub controller: ControllerId,
+    /// The plant's states the controller's model does not have (empty for a rigid arm).
+    pub hidden: Hidden<N>,
 }
 
 /// A consumer of records: it observes the run and never alters it.
