@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 pub mod cases;
+pub mod lagrange;
 
 use armlab::experiment::run_scenario;
 use armlab::registry::{ControllerSpec, Registry};
