@@ -75,7 +75,7 @@ impl Scenario {
             }),
             q0: VecN::from(Self::per_link::<N>(&a.q0_rad)),
             qd0: VecN::from(Self::per_link::<N>(&a.qd0_radps)),
-            structure: Default::default(),
+            structure: self.structure(),
         }
     }
 

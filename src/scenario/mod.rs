@@ -17,6 +17,7 @@ pub mod describe;
 pub mod load;
 pub mod origin;
 pub mod schema;
+pub mod structure;
 pub mod validate;
 
 pub use origin::Origins;

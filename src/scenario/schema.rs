@@ -94,6 +94,24 @@ pub struct ArmFile {
     /// Rapier solver settings.
     #[serde(default)]
     pub solver: SolverSpec,
+    /// A rotor and gear per joint with a spring to the link (see [`super::structure`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flexible_joints: Option<super::structure::FlexibleJointsFile>,
+    /// A rotor and gear per joint with a dead band to the link.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backlash: Option<super::structure::BacklashFile>,
+    /// A pendulum at the tool.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pendulum: Option<super::structure::PendulumFile>,
+    /// A wall the tool touches.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact: Option<super::structure::ContactFile>,
+    /// Links made of spring-jointed segments.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flexible_links: Option<super::structure::FlexibleLinksFile>,
+    /// Rotor inertia on each joint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub armature: Option<super::structure::ArmatureFile>,
 }
 
 /// `[model]`: what the controller believes, as changes from the true arm.

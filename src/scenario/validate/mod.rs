@@ -5,6 +5,7 @@ use super::schema::{EventFile, MassModel, TrajectoryFile};
 use super::{SUPPORTED_LINKS, Scenario};
 
 mod controller;
+mod structure;
 use controller::controller;
 pub use controller::{per_link_gains, positive_gains};
 
@@ -64,6 +65,7 @@ pub(super) fn validate(sc: &Scenario) -> Check {
     name(sc)?;
     links(sc)?;
     arm(sc)?;
+    structure::structure(sc)?;
     model(sc)?;
     timing(sc)?;
     limits(sc)?;
