@@ -3,7 +3,7 @@
 
 use super::chunked::ChunkedWriter;
 use super::file::LogFile;
-use super::message::{Encoder, channel, channels, nanos};
+use super::message::{Encoder, channel, channels_for, nanos};
 use super::summary_metadata;
 use super::writer::{Msg, Setup};
 use crate::sim::Record;
@@ -16,8 +16,8 @@ pub(super) use super::message::event_row;
 /// The MCAP writer and the per-channel state.
 struct Out {
     mcap: ChunkedWriter<LogFile>,
-    channel: [u16; 6],
-    sequence: [u32; 6],
+    channel: [u16; 7],
+    sequence: [u32; 7],
 }
 
 impl Out {
@@ -55,28 +55,27 @@ pub(super) fn write_options(role: &str) -> WriteOptions {
 
 impl<const N: usize> LogWriter<N> {
     /// Start the file: header, metadata, schemas and channels, and the `/scene` message.
-    pub(super) fn new(out: LogFile, setup: &Setup<N>) -> anyhow::Result<Self> {
+    pub(super) fn new(out: LogFile, setup: &Setup) -> anyhow::Result<Self> {
         let library = format!("armlab/{}", env!("CARGO_PKG_VERSION"));
         let mut mcap = ChunkedWriter::new(out, &library)?;
         // Metadata first: each one closes the open chunk, and here there is none yet.
         for m in &setup.metadata {
             mcap.write_metadata(m)?;
         }
-        let mut channel = [0u16; 6];
-        for (i, c) in channels::<N>()?.iter().enumerate() {
+        let mut channel = [0u16; 7];
+        for (i, c) in channels_for::<N>(&setup.drawing)?.iter().enumerate() {
             let schema_id = mcap.add_schema(&c.schema_name, &c.schema_encoding, &c.schema)?;
             channel[i] = mcap.add_channel(schema_id, c.topic, &c.message_encoding)?;
         }
-        let lengths = setup.arm.links.map(|l| l.length_m);
         let mut w = Self {
             out: Out {
                 mcap,
                 channel,
-                sequence: [0; 6],
+                sequence: [0; 7],
             },
-            encoder: Encoder::new(&lengths),
+            encoder: Encoder::new(&setup.drawing),
         };
-        let scene = w.encoder.scene(&lengths, &setup.path_xy)?;
+        let scene = w.encoder.scene(&setup.path_xy)?;
         w.out.put(channel::SCENE, 0, scene)?;
         Ok(w)
     }

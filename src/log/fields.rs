@@ -94,6 +94,21 @@ macro_rules! vector {
     };
 }
 
+/// A vector field of a record's hidden states, empty when the arm lacks its group.
+macro_rules! hidden {
+    ($name:literal, $doc:literal, $kind:ident, |$h:ident| $e:expr) => {
+        Field {
+            name: $name,
+            kind: Kind::Vector,
+            doc: $doc,
+            get: |r: &Record<N>| {
+                let $h = &r.hidden;
+                Value::Vector(if $h.kinds.$kind { $e } else { &[] })
+            },
+        }
+    };
+}
+
 /// The topics written once per logged control instant, in channel order.
 pub struct RecordTopics<const N: usize>;
 
@@ -184,6 +199,101 @@ impl<const N: usize> RecordTopics<N> {
     pub fn all() -> [&'static Topic<Record<N>>; 3] {
         [&Self::JOINT_STATE, &Self::CARTESIAN, &Self::CONTROLLER]
     }
+
+    /// `/arm/hidden`: the plant's states the controller's model does not have, in the logs of
+    /// arms with structural effects only. A group the arm lacks is an empty array.
+    pub const HIDDEN: Topic<Record<N>> = Topic {
+        topic: super::topics::HIDDEN,
+        schema: "armlab.Hidden",
+        doc: "The true arm's states that the controller's rigid model does not have",
+        fields: &[
+            time_field!(),
+            hidden!(
+                "rotor_q",
+                "rotor angles over the gear ratio, θ = θ_m / n, in rad (drives and armature)",
+                rotors,
+                |h| h.rotor_rad.as_slice()
+            ),
+            hidden!(
+                "rotor_qd",
+                "rotor rates over the gear ratio, in rad/s",
+                rotors,
+                |h| h.rotor_radps.as_slice()
+            ),
+            hidden!(
+                "deflection",
+                "each link's angle against its gear output (spring or dead band), in rad",
+                deflections,
+                |h| h.deflection_rad.as_slice()
+            ),
+            hidden!(
+                "pendulum",
+                "the pendulum's angle from the downward vertical and its rate, in rad and rad/s",
+                pendulum,
+                |h| h.pendulum.as_slice()
+            ),
+            hidden!(
+                "contact_force",
+                "the wall's force on the tool, in N (world frame; 0 out of contact)",
+                contact,
+                |h| h.contact_force_n.as_slice()
+            ),
+            hidden!(
+                "contact_point",
+                "where it acts, in m (out of contact: the tool ball's point nearest the wall)",
+                contact,
+                |h| h.contact_point_m.as_slice()
+            ),
+            hidden!(
+                "penetration",
+                "how deep the tool's ball is in the wall, in m",
+                contact,
+                |h| std::slice::from_ref(&h.penetration_m)
+            ),
+            Field {
+                name: "in_contact",
+                kind: Kind::Bool,
+                doc: "the tool touches the wall",
+                get: |r: &Record<N>| Value::Bool(r.hidden.in_contact),
+            },
+            hidden!(
+                "segment_q",
+                "the flexible links' inner joint angles, link by link, in rad",
+                segments,
+                |h| h.segments()
+            ),
+            hidden!(
+                "bend",
+                "each flexible link's tip off the line of its first segment, in m",
+                segments,
+                |h| h.bend_m.as_slice()
+            ),
+        ],
+    };
+}
+
+/// The fields of `/arm/hidden` that an arm with these hidden states fills, in table order.
+pub fn hidden_fields(kinds: &crate::plant::HiddenKinds) -> Vec<&'static str> {
+    let mut out = Vec::new();
+    let mut add = |on: bool, names: &[&'static str]| {
+        if on {
+            out.extend_from_slice(names)
+        }
+    };
+    add(kinds.rotors, &["rotor_q", "rotor_qd"]);
+    add(kinds.deflections, &["deflection"]);
+    add(kinds.pendulum, &["pendulum"]);
+    add(
+        kinds.contact,
+        &[
+            "contact_force",
+            "contact_point",
+            "penetration",
+            "in_contact",
+        ],
+    );
+    add(kinds.segments, &["segment_q", "bend"]);
+    out
 }
 
 /// `/events`.

@@ -9,10 +9,9 @@
 
 use super::proto;
 use anyhow::{Context, bail};
-use foxglove::messages::{
-    Color, CubePrimitive, FrameTransforms, LinePrimitive, Point3, Pose, Quaternion, SceneEntity,
-    SceneUpdate, SpherePrimitive, Timestamp, Vector3, line_primitive,
-};
+use foxglove::messages::{FrameTransforms, SceneUpdate};
+#[cfg(test)]
+use foxglove::messages::{Quaternion, Timestamp, Vector3};
 use foxglove::{Decode, Encode};
 use serde_json::Value;
 
@@ -20,14 +19,6 @@ use serde_json::Value;
 pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
 /// Schema name of `/scene`.
 pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
-
-/// `world`, `link1` … `linkN`, `ee`.
-pub(super) fn frame_names(n: usize) -> Vec<String> {
-    let mut frames = vec!["world".to_string()];
-    frames.extend((1..=n).map(|i| format!("link{i}")));
-    frames.push("ee".into());
-    frames
-}
 
 /// A schema record: name, encoding and data.
 pub(super) struct SchemaRecord {
@@ -61,28 +52,9 @@ pub(super) fn message_encoding() -> String {
     FrameTransforms::get_message_encoding()
 }
 
-fn identity() -> Quaternion {
-    Quaternion {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        w: 1.0,
-    }
-}
-
-fn pose_at(x: f64, y: f64) -> Pose {
-    Pose {
-        position: Some(Vector3 { x, y, z: 0.0 }),
-        orientation: Some(identity()),
-    }
-}
-
-fn color(r: f64, g: f64, b: f64) -> Color {
-    Color { r, g, b, a: 1.0 }
-}
-
-/// The `/tf` message of every logged instant: frame i + 1 sits at the end of link i (the world's
-/// child at the origin) and joint i turns it by q_i about z; the end effector has no joint.
+/// The `/tf` message of every logged instant: the frames of an [`ArmDrawing`](super::scene::ArmDrawing)
+/// (for a rigid arm frame i + 1 sits at the end of link i, the world's child at the origin, and
+/// joint i turns it by q_i about z; the end effector has no joint), each turned by its angle.
 ///
 /// Encoded by hand, into the very bytes the SDK's `FrameTransforms` (prost) gives for the same
 /// message (fields at their proto3 default left out; a test compares the two), at a fraction of
@@ -130,14 +102,11 @@ fn bytes_field(buf: &mut Vec<u8>, n: u32, data: &[u8]) {
 }
 
 impl TfMessage {
-    /// The chain `world` → `link1` → … → `ee` for links of these lengths.
-    pub(super) fn new(lengths_m: &[f64]) -> Self {
-        let frames = frame_names(lengths_m.len());
-        let links = (0..=lengths_m.len())
-            .map(|i| {
-                let x = if i == 0 { 0.0 } else { lengths_m[i - 1] };
-                (frames[i].clone(), frames[i + 1].clone(), x)
-            })
+    /// The transforms of these frames.
+    pub(super) fn new(frames: &[super::scene::Frame]) -> Self {
+        let links = frames
+            .iter()
+            .map(|f| (f.parent.clone(), f.child.clone(), f.x_m))
             .collect();
         Self {
             links,
@@ -146,7 +115,7 @@ impl TfMessage {
         }
     }
 
-    /// Append the message at log time `ns` for joint angles `q` to `buf`.
+    /// Append the message at log time `ns` to `buf`, frame i turned by `q[i]` (0 past its end).
     pub(super) fn encode(&mut self, buf: &mut Vec<u8>, ns: u64, q: &[f64]) -> anyhow::Result<()> {
         let sec = u32::try_from(ns / 1_000_000_000).context("a log time past 2106")?;
         let nsec = ns % 1_000_000_000;
@@ -203,75 +172,6 @@ impl TfMessage {
     }
 }
 
-/// The arm (each link a box and a joint ball, locked to its frame), the end effector and the
-/// desired path: the `/scene` message, written once at t = 0.
-pub(super) fn scene(lengths_m: &[f64], path_xy: &[[f64; 2]]) -> SceneUpdate {
-    let entity = |frame: &str, cubes, spheres, lines| SceneEntity {
-        timestamp: Some(Timestamp::new(0, 0)),
-        frame_id: frame.into(),
-        id: frame.into(),
-        // No lifetime: the entities stay until replaced.
-        lifetime: None,
-        frame_locked: true,
-        cubes,
-        spheres,
-        lines,
-        ..Default::default()
-    };
-    let ball = |d: f64, c: Color| SpherePrimitive {
-        pose: Some(pose_at(0.0, 0.0)),
-        size: Some(Vector3 { x: d, y: d, z: d }),
-        color: Some(c),
-    };
-    let mut entities: Vec<SceneEntity> = lengths_m
-        .iter()
-        .enumerate()
-        .map(|(i, &l)| {
-            let bar = CubePrimitive {
-                pose: Some(pose_at(0.5 * l, 0.0)),
-                size: Some(Vector3 {
-                    x: l,
-                    y: 0.04,
-                    z: 0.04,
-                }),
-                color: Some(color(0.27, 0.51, 0.71)),
-            };
-            let joint = ball(0.08, color(0.2, 0.2, 0.2));
-            entity(&format!("link{}", i + 1), vec![bar], vec![joint], vec![])
-        })
-        .collect();
-    entities.push(entity(
-        "ee",
-        vec![],
-        vec![ball(0.06, color(0.85, 0.2, 0.2))],
-        vec![],
-    ));
-    let path = LinePrimitive {
-        r#type: line_primitive::Type::LineStrip as i32,
-        pose: Some(pose_at(0.0, 0.0)),
-        thickness: 0.01,
-        scale_invariant: false,
-        points: path_xy
-            .iter()
-            .map(|p| Point3 {
-                x: p[0],
-                y: p[1],
-                z: 0.0,
-            })
-            .collect(),
-        color: Some(color(1.0, 0.6, 0.0)),
-        colors: vec![],
-        indices: vec![],
-    };
-    let mut path_entity = entity("world", vec![], vec![], vec![path]);
-    path_entity.id = "desired_path".into();
-    entities.push(path_entity);
-    SceneUpdate {
-        deletions: vec![],
-        entities,
-    }
-}
-
 /// Append the `/scene` message to `buf`.
 pub(super) fn encode_scene(scene: &SceneUpdate, buf: &mut Vec<u8>) -> anyhow::Result<()> {
     scene.encode(buf)?;
@@ -295,7 +195,7 @@ mod tests {
 
     #[test]
     fn the_hand_encoded_tf_is_byte_for_byte_the_sdk_encoding() {
-        let mut tf = TfMessage::new(&[1.0, 0.8]);
+        let mut tf = TfMessage::new(&super::super::scene::ArmDrawing::rigid(&[1.0, 0.8]).frames());
         let cases: [(u64, [f64; 2]); 6] = [
             (0, [0.0, 0.0]),
             (10_000_000, [0.5, 1.2]),

@@ -7,6 +7,7 @@
 
 use super::fields::{EVENTS, EventRow, RecordTopics, Topic};
 use super::foxglove::{self, TfMessage};
+use super::scene::{ArmDrawing, Frame};
 use super::{PATH_POINTS, proto, topics};
 use crate::scenario::Scenario;
 use crate::sim::Record;
@@ -46,6 +47,8 @@ pub(super) mod channel {
     pub const TF: usize = 4;
     /// `/scene`.
     pub const SCENE: usize = 5;
+    /// `/arm/hidden`, in the logs of arms with structural effects only.
+    pub const HIDDEN: usize = 6;
 }
 
 /// The channel of one of armlab's own topics.
@@ -79,6 +82,16 @@ pub fn channels<const N: usize>() -> anyhow::Result<Vec<ChannelSpec>> {
     Ok(out)
 }
 
+/// Every channel of the log of an arm drawn as `drawing`: [`channels`], then `/arm/hidden` if
+/// the arm has hidden states.
+pub fn channels_for<const N: usize>(drawing: &ArmDrawing) -> anyhow::Result<Vec<ChannelSpec>> {
+    let mut out = channels::<N>()?;
+    if drawing.has_hidden() {
+        out.push(own(&RecordTopics::<N>::HIDDEN)?);
+    }
+    Ok(out)
+}
+
 /// `PATH_POINTS` points of the scenario's desired path over its duration, for `/scene`.
 pub(super) fn desired_path(scenario: &Scenario) -> Vec<[f64; 2]> {
     crate::with_links!(scenario.links(), |N| desired_path_of::<N>(scenario))
@@ -97,39 +110,39 @@ fn desired_path_of<const N: usize>(scenario: &Scenario) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// The link lengths of the scenario's true arm, in m.
-pub(super) fn link_lengths_m(scenario: &Scenario) -> Vec<f64> {
-    scenario.arm.lengths_m.clone()
-}
-
 /// Encodes the messages of one run into a reused buffer.
 pub(super) struct Encoder<const N: usize> {
     buf: Vec<u8>,
     tf: TfMessage,
+    drawing: ArmDrawing,
+    frames: Vec<Frame>,
+    /// Scratch: each frame's angle at the instant being encoded.
+    angles: Vec<f64>,
 }
 
 impl<const N: usize> Encoder<N> {
-    /// An encoder for an arm with links of these lengths.
-    pub(super) fn new(lengths_m: &[f64]) -> Self {
+    /// An encoder for an arm drawn as `drawing`.
+    pub(super) fn new(drawing: &ArmDrawing) -> Self {
+        let frames = drawing.frames();
         Self {
             buf: Vec::with_capacity(4096),
-            tf: TfMessage::new(lengths_m),
+            tf: TfMessage::new(&frames),
+            angles: Vec::with_capacity(frames.len()),
+            frames,
+            drawing: drawing.clone(),
         }
     }
 
     /// The `/scene` message: the arm and the desired path.
-    pub(super) fn scene(
-        &mut self,
-        lengths_m: &[f64],
-        path_xy: &[[f64; 2]],
-    ) -> anyhow::Result<&[u8]> {
+    pub(super) fn scene(&mut self, path_xy: &[[f64; 2]]) -> anyhow::Result<&[u8]> {
         self.buf.clear();
-        foxglove::encode_scene(&foxglove::scene(lengths_m, path_xy), &mut self.buf)?;
+        foxglove::encode_scene(&self.drawing.scene(path_xy), &mut self.buf)?;
         Ok(&self.buf)
     }
 
-    /// One control instant: a message on every record topic, then `/tf`, each handed to `put`
-    /// with its channel index.
+    /// One control instant: a message on every record topic, then `/tf`, then (an arm with
+    /// structural effects) `/arm/hidden` and the contact on `/scene`, each handed to `put` with
+    /// its channel index.
     pub(super) fn record(
         &mut self,
         r: &Record<N>,
@@ -141,9 +154,20 @@ impl<const N: usize> Encoder<N> {
             put(channel::JOINT_STATE + c, &self.buf)?;
         }
         self.buf.clear();
-        self.tf
-            .encode(&mut self.buf, nanos(r.t_s), r.q.as_slice())?;
-        put(channel::TF, &self.buf)
+        ArmDrawing::angles(&self.frames, r, &mut self.angles);
+        self.tf.encode(&mut self.buf, nanos(r.t_s), &self.angles)?;
+        put(channel::TF, &self.buf)?;
+        if self.drawing.has_hidden() {
+            self.buf.clear();
+            proto::encode(&mut self.buf, RecordTopics::<N>::HIDDEN.fields, r);
+            put(channel::HIDDEN, &self.buf)?;
+        }
+        if let Some(update) = self.drawing.contact_update(r) {
+            self.buf.clear();
+            foxglove::encode_scene(&update, &mut self.buf)?;
+            put(channel::SCENE, &self.buf)?;
+        }
+        Ok(())
     }
 
     /// The `/events` message of an event.
@@ -179,8 +203,7 @@ mod tests {
         r.q[1] = f64::NAN;
         r.e_norm = f64::INFINITY;
         r.cmd.phi[0] = f64::NEG_INFINITY;
-        let lengths = link_lengths_m(&sc);
-        let mut enc = Encoder::<2>::new(&lengths);
+        let mut enc = Encoder::<2>::new(&ArmDrawing::of(&sc));
         let topics = RecordTopics::<2>::all();
         let mut json = Vec::new();
         enc.record(&r, |c, data| {

@@ -49,6 +49,7 @@ pub mod proto;
 pub mod read;
 pub mod recover;
 pub mod scan;
+pub mod scene;
 pub mod schema;
 pub mod writer;
 
@@ -88,6 +89,8 @@ pub mod topics {
     pub const SCENE: &str = "/scene";
     /// Every topic, in channel order.
     pub const ALL: [&str; 6] = [JOINT_STATE, CARTESIAN, CONTROLLER, EVENTS, TF, SCENE];
+    /// The hidden states of an arm with structural effects (after [`ALL`] in its logs only).
+    pub const HIDDEN: &str = "/arm/hidden";
 }
 
 /// Summary fields left out of the `summary` metadata record because they vary from run to run.

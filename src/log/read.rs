@@ -233,8 +233,13 @@ pub fn decode(encoding: &str, schema: &str, data: &[u8]) -> anyhow::Result<Value
     match encoding {
         "json" => Ok(serde_json::from_slice(data)?),
         "protobuf" => {
-            let own = RecordTopics::<{ crate::scenario::LINKS }>::all();
-            if let Some(t) = own.iter().find(|t| t.schema == schema) {
+            type Own = RecordTopics<{ crate::scenario::LINKS }>;
+            let own = Own::all();
+            if let Some(t) = own
+                .into_iter()
+                .chain([&Own::HIDDEN])
+                .find(|t| t.schema == schema)
+            {
                 proto::decode_json(t.fields, data)
             } else if schema == EVENTS.schema {
                 proto::decode_json(EVENTS.fields, data)

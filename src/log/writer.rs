@@ -5,8 +5,8 @@ use super::encode::{LogWriter, event_row};
 use super::fields::EventRow;
 use super::file::{self, LogFile};
 use super::message::desired_path;
+use super::scene::ArmDrawing;
 use super::{BATCH, CHANNEL_CAPACITY, RAPIER2D_VERSION};
-use crate::arm::Arm;
 use crate::control::ControllerId;
 use crate::scenario::{LINKS, Scenario};
 use crate::sim::{Record, RunEvent, Sink, Summary};
@@ -29,8 +29,8 @@ pub(super) enum Msg<const N: usize> {
 }
 
 /// Everything the writer thread needs besides the messages.
-pub(super) struct Setup<const N: usize> {
-    pub(super) arm: Arm<N>,
+pub(super) struct Setup {
+    pub(super) drawing: ArmDrawing,
     pub(super) path_xy: Vec<[f64; 2]>,
     pub(super) metadata: Vec<Metadata>,
 }
@@ -117,7 +117,8 @@ impl<const N: usize> McapSink<N> {
             name: name.into(),
             metadata: kv.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
         };
-        let metadata = vec![
+        let drawing = ArmDrawing::of(scenario);
+        let mut metadata = vec![
             meta("scenario", &[("toml", scenario.to_toml())]),
             meta(
                 "versions",
@@ -141,15 +142,20 @@ impl<const N: usize> McapSink<N> {
                 ],
             ),
         ];
+        if drawing.has_hidden() {
+            // The hidden states' topic and what it holds (structural arms only, so that a rigid
+            // arm's log is what it was).
+            metadata.push(meta("hidden", &drawing.metadata()));
+        }
         let setup = Setup {
-            arm: scenario.true_arm(),
+            drawing,
             path_xy,
             metadata,
         };
         Self::open(path, setup, opts)
     }
 
-    fn open(path: &Path, setup: Setup<N>, opts: LogOptions) -> anyhow::Result<Self> {
+    fn open(path: &Path, setup: Setup, opts: LogOptions) -> anyhow::Result<Self> {
         if opts.log_every == 0 {
             bail!("log_every must be at least 1");
         }

@@ -60,8 +60,11 @@ fn run_one_of<const N: usize>(
     }
     let mut server = match live.live {
         Some(addr) => Some(
-            LiveServer::bind(addr, log::message::channels::<N>()?)
-                .map_err(|e| Error::input(format!("--live {addr}: {e:#}")))?,
+            LiveServer::bind(
+                addr,
+                log::message::channels_for::<N>(&log::scene::ArmDrawing::of(sc))?,
+            )
+            .map_err(|e| Error::input(format!("--live {addr}: {e:#}")))?,
         ),
         None => None,
     };

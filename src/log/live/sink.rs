@@ -3,7 +3,8 @@
 
 use super::LiveServer;
 use crate::log::fields::EventRow;
-use crate::log::message::{Encoder, channel, desired_path, event_row, link_lengths_m, nanos};
+use crate::log::message::{Encoder, channel, desired_path, event_row, nanos};
+use crate::log::scene::ArmDrawing;
 use crate::scenario::Scenario;
 use crate::sim::{Record, RunEvent, Sink, Summary};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -70,9 +71,8 @@ impl<'a, const N: usize> LiveSink<'a, N> {
             speed == 0.0 || (speed.is_finite() && speed >= MIN_SPEED),
             "the live speed must be 0 (as fast as possible) or a finite number ≥ {MIN_SPEED}, not {speed}"
         );
-        let lengths = link_lengths_m(scenario);
-        let mut encoder = Encoder::new(&lengths);
-        let scene = encoder.scene(&lengths, &desired_path(scenario))?.to_vec();
+        let mut encoder = Encoder::new(&ArmDrawing::of(scenario));
+        let scene = encoder.scene(&desired_path(scenario))?.to_vec();
         Ok(Self {
             server,
             encoder,
