@@ -12,7 +12,14 @@ its topic's fields, vectors as repeated doubles, and `t` equal to the log time; 
 chain world -> link1 -> ... -> linkN -> ee (N the number of joints) stamped with its log time and turned by the `/arm/joint_state`
 angles of the same instant (to 1e-12); log times never decrease and sequence numbers always
 increase within a channel; the counted messages equal the statistics; and the `summary`,
-`scenario`, `versions` and `seed` metadata records exist. Prints a short report per file and exits
+`scenario`, `versions` and `seed` metadata records exist.
+
+A log of an arm with structural effects (a `hidden` metadata record) must also have its
+`/arm/hidden` topic (`armlab.Hidden`), every message filling exactly the fields the record lists
+(N values per joint field, 2 for the pendulum and the contact vectors); its `/tf` may add the
+links' segments (link<i>_<j>), the rotors (rotor<i>, a child of the frame before joint i, turned
+by `rotor_q`) and the pendulum (a child of ee), and the joint frames are then the first frame of
+each link. Prints a short report per file and exits
 1 on any failure (2 on bad usage).
 
 Needs `pip install mcap mcap-protobuf-support` (which bring protobuf).
@@ -37,6 +44,18 @@ REQUIRED = {
     "/events": ("armlab.Event", "protobuf", "protobuf", ["t", "kind", "detail"]),
     "/tf": ("foxglove.FrameTransforms", "protobuf", "protobuf", []),
     "/scene": ("foxglove.SceneUpdate", "protobuf", "protobuf", []),
+}
+HIDDEN = ("/arm/hidden", "armlab.Hidden")
+# /arm/hidden field -> its length: per joint (None) or fixed.
+HIDDEN_LENGTHS = {
+    "rotor_q": None,
+    "rotor_qd": None,
+    "deflection": None,
+    "pendulum": 2,
+    "contact_force": 2,
+    "contact_point": 2,
+    "penetration": 1,
+    "bend": None,
 }
 # Fields holding vectors: repeated doubles.
 VECTORS = {"q", "qd", "tau", "x", "xd", "x_des", "xd_des", "xdd_des", "e", "v", "phi", "u", "f"}
@@ -81,6 +100,40 @@ def check_own_message(ck, topic, msg, m):
             v = list(getattr(m, f))
             if not all(isinstance(x, float) for x in v):
                 ck.fail(f"vector {topic}.{f}", f"{where}: {f} is not a list of doubles: {v!r}")
+
+
+def check_hidden(ck, msg, m, fields, n):
+    """An /arm/hidden message: exactly the listed fields are filled, with their lengths."""
+    where = f"/arm/hidden #{msg.sequence}"
+    for f, length in HIDDEN_LENGTHS.items():
+        v = list(getattr(m, f))
+        want = (n if length is None else length) if f in fields else 0
+        if len(v) != want:
+            ck.fail(f"hidden {f}", f"{where}: {f} has {len(v)} values, expected {want}")
+    if "segment_q" in fields and len(m.segment_q) == 0:
+        ck.fail("hidden segment_q", f"{where}: segment_q is empty")
+
+
+def check_structural_tf(ck, msg, tf, q, rotors):
+    """A /tf message of a structural arm: the first frame of every link turned by q, the rotor
+    frames by the rotor angles (either may be None when not logged)."""
+    where = f"/tf #{msg.sequence}"
+    by_child = {t.child_frame_id: t for t in tf.transforms}
+    n = len(q) if q is not None else sum(1 for c in by_child if c.startswith("link") and "_" not in c)
+    for i in range(n):
+        for name, angles in ((f"link{i + 1}", q), (f"rotor{i + 1}", rotors)):
+            t = by_child.get(name)
+            if t is None:
+                if name.startswith("link") or rotors is not None:
+                    ck.fail("tf", f"{where}: no frame {name}")
+                continue
+            if angles is not None:
+                want = (math.sin(0.5 * angles[i]), math.cos(0.5 * angles[i]))
+                got = (t.rotation.z, t.rotation.w)
+                if max(abs(got[0] - want[0]), abs(got[1] - want[1])) > 1e-12:
+                    ck.fail("tf angle", f"{where}: {name} rotation (z, w) = {got}, angle {angles[i]} gives {want}")
+    if "ee" not in by_child:
+        ck.fail("tf", f"{where}: no frame ee")
 
 
 def check_tf(ck, msg, tf, q):
@@ -132,6 +185,21 @@ def check_file(path):
             if ch.message_encoding != message_encoding:
                 ck.fail("encoding", f"{topic}: message encoding {ch.message_encoding!r}, expected {message_encoding!r}")
 
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+        hidden_meta = metadata.get("hidden")
+        hidden_fields = set(hidden_meta["fields"].split(",")) if hidden_meta else set()
+        if hidden_meta is not None:
+            ch = by_topic.get(HIDDEN[0])
+            if ch is None:
+                ck.fail("topic", f"a hidden metadata record but no {HIDDEN[0]} topic")
+            elif summary.schemas[ch.schema_id].name != HIDDEN[1]:
+                ck.fail("schema", f"{HIDDEN[0]}: schema {summary.schemas[ch.schema_id].name}")
+            if hidden_meta.get("topic") != HIDDEN[0]:
+                ck.fail("metadata", f"hidden metadata names topic {hidden_meta.get('topic')!r}")
+        elif HIDDEN[0] in by_topic:
+            ck.fail("metadata", f"{HIDDEN[0]} without a hidden metadata record")
+        pending_tf = {}  # log time -> a structural arm's /tf, until its /arm/hidden
+
         counted = {}
         last = {}  # channel id -> (log_time, sequence)
         decoders = {}  # schema id -> protobuf decoder
@@ -156,8 +224,19 @@ def check_file(path):
                 except Exception as e:  # a message the descriptor set cannot decode
                     ck.fail(f"protobuf {topic}", f"{topic} #{msg.sequence}: does not decode: {e}")
                     continue
-                if topic == "/tf":
+                if topic == "/tf" and hidden_meta is not None:
+                    # Checked once the same instant's /arm/hidden (written after it) is read.
+                    pending_tf[msg.log_time] = (msg, decoded, q_at.pop(msg.log_time, None))
+                elif topic == "/tf":
                     check_tf(ck, msg, decoded, q_at.pop(msg.log_time, None))
+                elif topic == HIDDEN[0]:
+                    n = len(decoded.rotor_q) if "rotor_q" in hidden_fields else None
+                    q = q_at.get(msg.log_time)
+                    check_hidden(ck, msg, decoded, hidden_fields, n if n is not None else (len(q) if q else 0))
+                    rotors = list(decoded.rotor_q) if "rotor_q" in hidden_fields else None
+                    if msg.log_time in pending_tf:
+                        tf_msg, tf, q = pending_tf.pop(msg.log_time)
+                        check_structural_tf(ck, tf_msg, tf, q, rotors)
                 elif topic == "/scene":
                     if not decoded.entities:
                         ck.fail("scene", f"/scene #{msg.sequence}: no entities")
@@ -168,6 +247,9 @@ def check_file(path):
                     q_at[msg.log_time] = q if all(math.isfinite(x) for x in q) else None
                 continue
             ck.fail(f"encoding {topic}", f"{topic}: a {channel.message_encoding!r} message")
+
+        for tf_msg, tf, q in pending_tf.values():
+            check_structural_tf(ck, tf_msg, tf, q, None)
 
         if stats is not None:
             total = sum(counted.values())
@@ -183,7 +265,6 @@ def check_file(path):
             if ch is not None and counted.get(ch.id, 0) == 0:
                 ck.fail("empty", f"{topic}: no messages")
 
-        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
         for name in METADATA:
             if name not in metadata:
                 ck.fail("metadata", f"no `{name}` metadata record")
