@@ -38,7 +38,12 @@ fn pressed_arm(mu: f64) -> (ArmSpec<2>, Arm<2>) {
 
 /// Drive the arm with gravity compensation plus Jᵀ F at the tool for `steps` ms; returns the
 /// plant and the mean contact force and largest penetration over the last half.
-fn push(spec: ArmSpec<2>, arm: &Arm<2>, f: Vector2<f64>, steps: usize) -> (RapierArm<2>, Vector2<f64>, f64) {
+fn push(
+    spec: ArmSpec<2>,
+    arm: &Arm<2>,
+    f: Vector2<f64>,
+    steps: usize,
+) -> (RapierArm<2>, Vector2<f64>, f64) {
     let mut plant = RapierArm::new(spec, settings());
     let (mut sum, mut n, mut depth) = (Vector2::zeros(), 0, 0.0f64);
     for k in 0..steps {
@@ -62,10 +67,16 @@ fn the_wall_pushes_back_what_the_arm_presses_into_it() {
     let f = Vector2::new(0.0, -20.0);
     let (plant, mean, depth) = push(spec, &arm, f, 1000);
     let h = plant.hidden();
-    println!("pressing 20 N down: wall force {mean:?} N, penetration {depth:.3e} m, at {:?}", h.contact_point_m);
+    println!(
+        "pressing 20 N down: wall force {mean:?} N, penetration {depth:.3e} m, at {:?}",
+        h.contact_point_m
+    );
     assert!(h.in_contact);
     // The wall's force on the tool balances the push: −F, to 1%.
-    assert!((mean + f).norm() < 0.01 * f.norm(), "wall force {mean:?} against a push of {f:?}");
+    assert!(
+        (mean + f).norm() < 0.01 * f.norm(),
+        "wall force {mean:?} against a push of {f:?}"
+    );
     // Penetration stays within rapier's allowed error (a millimetre here), and the tool is at rest.
     assert!(depth < 2e-3, "penetration {depth:.3e} m");
     assert!(plant.ee_velocity().norm() < 1e-3);
@@ -86,7 +97,10 @@ fn friction_holds_below_mu_n_and_opposes_the_slip_above_it() {
     let slip_speed = plant.ee_velocity().norm();
     println!("sticking: wall force {mean:?} N, tool speed {slip_speed:.2e} m/s");
     assert!(slip_speed < 2e-3, "the tool slid at {slip_speed:.3e} m/s");
-    assert!((mean.x + stick.x).abs() < 0.05 * stick.x, "friction {mean:?}");
+    assert!(
+        (mean.x + stick.x).abs() < 0.05 * stick.x,
+        "friction {mean:?}"
+    );
     // 2 μN sideways: the tool slides in +x, and friction is −μ N against the motion.
     let (spec, arm) = pressed_arm(mu);
     let slide = Vector2::new(2.0 * mu * n, -n);
@@ -141,8 +155,15 @@ fn an_arm_falling_onto_the_floor_stops_with_shallow_penetration_and_only_loses_e
     );
     // Free fall before the impact drifts by the integrator's 1% at most (tests/plant.rs); the
     // impact is inelastic (restitution 0) and takes energy out.
-    assert!(rise < 0.01 * (e0 - e_min).max(1.0), "energy rose by {rise:.3e} J");
-    assert!(e_min < e0 - 1.0, "the impact took out {:.3} J only", e0 - e_min);
+    assert!(
+        rise < 0.01 * (e0 - e_min).max(1.0),
+        "energy rose by {rise:.3e} J"
+    );
+    assert!(
+        e_min < e0 - 1.0,
+        "the impact took out {:.3} J only",
+        e0 - e_min
+    );
     // The tool arrives at about 2–3 m/s; the solver keeps it within 5 mm of the surface.
     assert!(depth < 5e-3, "penetration {depth:.3e} m");
     assert!(plant.ee_position().y > ee.y - 0.3 + 0.02 - 5e-3);

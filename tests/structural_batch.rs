@@ -43,7 +43,11 @@ fn structure(i: usize) -> Structure<2> {
             stiffness_nm_per_rad: [300.0, 200.0],
             damping_nms: [1.0; 2],
         },
-        measure: if i.is_multiple_of(2) { Measure::Rotor } else { Measure::Link },
+        measure: if i.is_multiple_of(2) {
+            Measure::Rotor
+        } else {
+            Measure::Link
+        },
     };
     let backlash = Drive {
         coupling: Coupling::Backlash {
@@ -99,7 +103,10 @@ fn spec(i: usize) -> ArmSpec<2> {
     } else {
         armlab::arm::paper_arm()
     };
-    let mut s = ArmSpec::new(arm, VecN::<2>::new(-0.3 + 0.05 * i as f64, 1.0 + 0.05 * i as f64));
+    let mut s = ArmSpec::new(
+        arm,
+        VecN::<2>::new(-0.3 + 0.05 * i as f64, 1.0 + 0.05 * i as f64),
+    );
     s.structure = structure(i);
     if i % 4 == 1 {
         s.limits = [Some([-1.5, 1.5]), Some([0.2, 2.0])];

@@ -16,8 +16,8 @@ pub(super) use super::message::event_row;
 /// The MCAP writer and the per-channel state.
 struct Out {
     mcap: ChunkedWriter<LogFile>,
-    channel: [u16; 7],
-    sequence: [u32; 7],
+    channel: [u16; 8],
+    sequence: [u32; 8],
 }
 
 impl Out {
@@ -62,7 +62,7 @@ impl<const N: usize> LogWriter<N> {
         for m in &setup.metadata {
             mcap.write_metadata(m)?;
         }
-        let mut channel = [0u16; 7];
+        let mut channel = [0u16; 8];
         for (i, c) in channels_for::<N>(&setup.drawing)?.iter().enumerate() {
             let schema_id = mcap.add_schema(&c.schema_name, &c.schema_encoding, &c.schema)?;
             channel[i] = mcap.add_channel(schema_id, c.topic, &c.message_encoding)?;
@@ -71,7 +71,7 @@ impl<const N: usize> LogWriter<N> {
             out: Out {
                 mcap,
                 channel,
-                sequence: [0; 7],
+                sequence: [0; 8],
             },
             encoder: Encoder::new(&setup.drawing),
         };

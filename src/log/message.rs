@@ -49,6 +49,8 @@ pub(super) mod channel {
     pub const SCENE: usize = 5;
     /// `/arm/hidden`, in the logs of arms with structural effects only.
     pub const HIDDEN: usize = 6;
+    /// `/scene/contact`, in the logs of arms with a wall only.
+    pub const SCENE_CONTACT: usize = 7;
 }
 
 /// The channel of one of armlab's own topics.
@@ -83,11 +85,21 @@ pub fn channels<const N: usize>() -> anyhow::Result<Vec<ChannelSpec>> {
 }
 
 /// Every channel of the log of an arm drawn as `drawing`: [`channels`], then `/arm/hidden` if
-/// the arm has hidden states.
+/// the arm has hidden states and `/scene/contact` if it has a wall.
 pub fn channels_for<const N: usize>(drawing: &ArmDrawing) -> anyhow::Result<Vec<ChannelSpec>> {
     let mut out = channels::<N>()?;
     if drawing.has_hidden() {
         out.push(own(&RecordTopics::<N>::HIDDEN)?);
+    }
+    if drawing.contact.is_some() {
+        let s = foxglove::scene_update_schema();
+        out.push(ChannelSpec {
+            topic: topics::SCENE_CONTACT,
+            schema_name: s.name,
+            schema_encoding: s.encoding,
+            schema: s.data,
+            message_encoding: foxglove::message_encoding(),
+        });
     }
     Ok(out)
 }
@@ -141,8 +153,8 @@ impl<const N: usize> Encoder<N> {
     }
 
     /// One control instant: a message on every record topic, then `/tf`, then (an arm with
-    /// structural effects) `/arm/hidden` and the contact on `/scene`, each handed to `put` with
-    /// its channel index.
+    /// structural effects) `/arm/hidden` and `/scene/contact`, each handed to `put` with its
+    /// channel index.
     pub(super) fn record(
         &mut self,
         r: &Record<N>,
@@ -165,7 +177,7 @@ impl<const N: usize> Encoder<N> {
         if let Some(update) = self.drawing.contact_update(r) {
             self.buf.clear();
             foxglove::encode_scene(&update, &mut self.buf)?;
-            put(channel::SCENE, &self.buf)?;
+            put(channel::SCENE_CONTACT, &self.buf)?;
         }
         Ok(())
     }

@@ -91,6 +91,10 @@ pub mod topics {
     pub const ALL: [&str; 6] = [JOINT_STATE, CARTESIAN, CONTROLLER, EVENTS, TF, SCENE];
     /// The hidden states of an arm with structural effects (after [`ALL`] in its logs only).
     pub const HIDDEN: &str = "/arm/hidden";
+    /// The contact point and force of an arm with a wall, as `foxglove.SceneUpdate` at every
+    /// logged instant (after `/arm/hidden`). Not on `/scene`: a viewer that seeks shows each
+    /// topic's latest message, and `/scene`'s must stay the bodies of t = 0.
+    pub const SCENE_CONTACT: &str = "/scene/contact";
 }
 
 /// Summary fields left out of the `summary` metadata record because they vary from run to run.

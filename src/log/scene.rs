@@ -1,7 +1,7 @@
 //! What a log draws of an arm ([`ArmDrawing`]): its frames on `/tf` (the links, or their
 //! segments; the rotors; the pendulum) and its `/scene` (a box per link or segment, a disc per
-//! rotor, the pendulum, the wall, the tool, the desired path, and at every logged instant of an
-//! arm with a wall the contact point and force).
+//! rotor, the pendulum, the wall, the tool, the desired path) and, for an arm with a wall, the
+//! contact point and force on `/scene/contact` at every logged instant.
 
 use super::fields::hidden_fields;
 use crate::plant::{Contact, HiddenKinds, Structure};
