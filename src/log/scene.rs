@@ -267,7 +267,7 @@ impl ArmDrawing {
     }
 
     /// The contact at instant `r` (an arm with a wall): the contact point and an arrow of the
-    /// wall's force, 1 cm per N, in the world frame; an empty entity out of contact, which clears
+    /// wall's force, 5 cm per N, in the world frame; an empty entity out of contact, which clears
     /// the last one.
     pub(super) fn contact_update<const N: usize>(&self, r: &Record<N>) -> Option<SceneUpdate> {
         self.contact?;
@@ -284,11 +284,11 @@ impl ArmDrawing {
         if h.in_contact {
             let [px, py] = h.contact_point_m;
             let [fx, fy] = h.contact_force_n;
-            const M_PER_N: f64 = 0.01;
-            e.spheres = vec![ball(px, py, 0.05, color(0.9, 0.1, 0.6))];
+            const M_PER_N: f64 = 0.05;
+            e.spheres = vec![ball(px, py, 0.07, color(0.9, 0.1, 0.6))];
             e.lines = vec![line(
                 &[[px, py], [px + fx * M_PER_N, py + fy * M_PER_N]],
-                0.02,
+                0.03,
                 color(0.9, 0.1, 0.6),
             )];
         }
