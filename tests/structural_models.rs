@@ -13,7 +13,7 @@ use armlab::plant::{
 use nalgebra::DVector;
 
 mod common;
-use common::lagrange::{Arm as Term, Body, System, sum_of};
+use common::lagrange::{Arm as Term, Body, Forces, System, sum_of};
 
 fn settings(substeps: usize) -> RapierSettings {
     RapierSettings {
@@ -51,7 +51,7 @@ fn pendulum_system<'a, const N: usize>(
     arm: &Arm<N>,
     p: &Pendulum,
     tau: &'a std::cell::Cell<VecN<N>>,
-) -> System<impl Fn(f64, &DVector<f64>, &DVector<f64>) -> DVector<f64> + 'a> {
+) -> System<Forces<'a>> {
     let n = N + 1;
     let abs = |i: usize| sum_of(n, &(0..=i).collect::<Vec<_>>());
     let chain = |i: usize| -> Vec<Term> {
@@ -97,10 +97,10 @@ fn pendulum_system<'a, const N: usize>(
         n,
         bodies,
         gravity: arm.gravity_mps2,
-        forces: move |_t: f64, _q: &DVector<f64>, qd: &DVector<f64>| {
+        forces: Box::new(move |_t: f64, _q: &DVector<f64>, qd: &DVector<f64>| {
             let t = tau.get();
             DVector::from_fn(n, |i, _| if i < N { t[i] } else { -damping * qd[N] })
-        },
+        }),
     }
 }
 

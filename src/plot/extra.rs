@@ -155,7 +155,7 @@ pub(super) fn phi<const N: usize>(r: &Runs<'_, N>) -> Option<Drawn> {
 }
 
 /// A label for the instant `t` near the end effector `ee`, where it collides with no earlier one.
-fn instant_note(notes: &[Note], ee: (f64, f64), t: f64) -> Note {
+pub(super) fn instant_note(notes: &[Note], ee: (f64, f64), t: f64) -> Note {
     let offsets = [
         (0.03, -0.03),
         (0.03, 0.07),

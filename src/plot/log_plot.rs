@@ -18,8 +18,8 @@ const EVENT_COLORS: [RGBColor; 4] = [
 
 /// Plot one MCAP log: desired and actual path, and ‖E‖ against time with a vertical mark at each
 /// scenario event (one legend entry per kind), read from the file alone (topics `/arm/cartesian`
-/// and `/events`, the `run` metadata for the title); the format follows the extension of `out`
-/// (.svg or .png).
+/// and `/events`, the `run` metadata for the title); for an arm with structural effects also the
+/// arm view of [`super::structure`]. The format follows the extension of `out` (.svg or .png).
 pub fn plot_log(mcap: &Path, out: &Path) -> anyhow::Result<()> {
     let msgs = crate::log::read_topic(mcap, crate::log::topics::CARTESIAN)?;
     let name = mcap.display();
@@ -98,14 +98,19 @@ pub fn plot_log(mcap: &Path, out: &Path) -> anyhow::Result<()> {
         (Some(c), None) => format!("{c}, "),
         _ => String::new(),
     };
+    let mut panels = vec![path, e];
+    // A structural arm's log gets the arm view beside them.
+    if let Some(view) = super::structure::arm_view_of(mcap, &des, &act)? {
+        panels.push(view);
+    }
     let chart = Chart {
-        size: (1700, 780),
-        cols: 2,
+        size: (850 * panels.len() as u32, 780),
+        cols: panels.len(),
         title: Some(format!(
             "{stem}: {about}{} messages on /arm/cartesian",
             msgs.len()
         )),
-        panels: vec![path, e],
+        panels,
     };
     render(&chart, out)
 }

@@ -12,6 +12,8 @@
 //!
 //! - [`figures`]: one function per figure, captions from the scenario, verdicts from the claims;
 //! - [`log_plot`]: one MCAP log (desired and actual path, ‖E‖ against time) from the file alone;
+//! - [`structure`]: the arm view of a structural arm's log (bending links, rotors, pendulum,
+//!   wall and contact forces);
 //! - [`geometry`]: bounding boxes, equal scales, clipping and thinning.
 
 pub mod chart;
@@ -23,6 +25,7 @@ pub mod geometry;
 pub mod heatmap;
 pub mod log_plot;
 pub mod marks;
+pub mod structure;
 pub mod style;
 
 pub use figures::{PATH_WINDOW_S, Runs};

@@ -10,6 +10,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
+/// Generalized forces Q(t, q, q̇) as a boxed closure.
+pub type Forces<'a> = Box<dyn Fn(f64, &DVector<f64>, &DVector<f64>) -> DVector<f64> + 'a>;
+
 /// One term ℓ (cos α, sin α) of a position, α = c · q + φ.
 #[derive(Clone, Debug)]
 pub struct Arm {
@@ -63,9 +66,9 @@ impl<F: Fn(f64, &DVector<f64>, &DVector<f64>) -> DVector<f64>> System<F> {
             for k in 0..n {
                 j[(0, k)] += -a.len * a.c[k] * s;
                 j[(1, k)] += a.len * a.c[k] * co;
-                for l in 0..n {
-                    dj[l][(0, k)] += -a.len * a.c[k] * a.c[l] * co;
-                    dj[l][(1, k)] += -a.len * a.c[k] * a.c[l] * s;
+                for (l, d) in dj.iter_mut().enumerate() {
+                    d[(0, k)] += -a.len * a.c[k] * a.c[l] * co;
+                    d[(1, k)] += -a.len * a.c[k] * a.c[l] * s;
                 }
             }
         }
