@@ -9,7 +9,7 @@
 
 mod common;
 
-use armlab::arm::{Arm, LINK_PARAMS, Params};
+use armlab::arm::Arm;
 use armlab::control::SlotineLi;
 use armlab::control::reference::JointReference;
 use armlab::plant::{AnalyticArm, Plant, PlantView};
@@ -18,12 +18,7 @@ use armlab::sim::{Runner, Step};
 use common::paper;
 use nalgebra::{SMatrix, SVector};
 
-/// Number of inertial parameters of the two-link arm.
-const P: usize = LINK_PARAMS * LINKS;
-
-fn flat(a: &Params<LINKS>) -> SVector<f64, P> {
-    SVector::from_iterator(a.iter().flatten().copied())
-}
+use common::params::{P, flat, null_space};
 
 /// One control instant's V and the numbers beside it.
 struct LyapunovSample {
@@ -172,24 +167,6 @@ fn excitation(sc: &Scenario, arm: &Arm<LINKS>) -> SMatrix<f64, P, P> {
     for k in 0..n {
         let r = reference.sample(arm, &traj.sample(k as f64 * sc.timing.control_period_s));
         let y = arm.regressor(&r.q, &r.qd, &r.qd, &r.qdd);
-        let cols: Vec<_> = y.cols.iter().flatten().copied().collect();
-        let y = SMatrix::<f64, LINKS, P>::from_columns(&cols);
-        m += y.transpose() * y;
-    }
-    m
-}
-
-/// The directions of parameter space: the null space of Y at every state (never adapted), and
-/// how much a path excites the rest.
-fn null_space(arm: &Arm<LINKS>) -> SMatrix<f64, P, P> {
-    // Σ YᵀY over random states: its null space is the regressor's own, whatever the path.
-    use rand::{Rng, SeedableRng};
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-    let mut m = SMatrix::<f64, P, P>::zeros();
-    for _ in 0..200 {
-        let [q, qd, a, b] = [3.0, 3.0, 3.0, 10.0]
-            .map(|s| SVector::<f64, LINKS>::from_fn(|_, _| rng.gen_range(-s..s)));
-        let y = arm.regressor(&q, &qd, &a, &b);
         let cols: Vec<_> = y.cols.iter().flatten().copied().collect();
         let y = SMatrix::<f64, LINKS, P>::from_columns(&cols);
         m += y.transpose() * y;

@@ -368,7 +368,7 @@ fn json_without_timing(path: &Path) -> serde_json::Value {
 fn a_sweep_with_every_effect_writes_the_same_tables_and_logs_batched_and_unbatched() {
     let file = "tests/data/sweep_batch_identity.toml";
     let sweep = Sweep::load(Path::new(file), common::reg()).unwrap();
-    assert_eq!(sweep.cases.len(), 384);
+    assert_eq!(sweep.cases.len(), 48 * common::ALL.len());
     let d = tmp_dir("batch-identity");
     let (one, many) = (d.join("batch1"), d.join("batched"));
     let o = armlab(&[
@@ -450,7 +450,7 @@ fn compare_prints_the_same_rows_batched_and_unbatched() {
         v
     };
     let alone = rows("1");
-    assert_eq!(alone.len(), 8);
+    assert_eq!(alone.len(), common::ALL.len());
     assert_eq!(alone, rows("8"));
     assert_eq!(alone, rows("2"));
 }

@@ -30,10 +30,8 @@ fn compare_prints_one_row_per_controller_and_json_on_request() {
     let o = armlab(&["compare", "--set", "timing.duration_s=2.0"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
-    let names = [
-        "ct", "tau", "force", "u", "xd", "oracle", "adaptive", "lewis",
-    ];
-    for s in names {
+    let names = armlab::registry::Registry::builtin().names();
+    for s in &names {
         assert!(
             text.lines().any(|l| l.starts_with(&format!("| {s} |"))),
             "no row for {s}:\n{text}"

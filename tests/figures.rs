@@ -127,7 +127,7 @@ fn ink_in_band(px: &[[u8; 3]], w: u32, y0: u32, y1: u32) -> usize {
         .count()
 }
 
-const EXPECTED: [&str; 12] = [
+const EXPECTED: [&str; 16] = [
     "fig3_desired_path",
     "fig4_ct",
     "fig5a_tau",
@@ -140,6 +140,10 @@ const EXPECTED: [&str; 12] = [
     "extra_arm",
     "extra_adaptive",
     "extra_lewis",
+    "extra_composite",
+    "extra_concurrent",
+    "extra_dnn_lyap",
+    "extra_neural_fly",
 ];
 
 fn check_figures(figs: &[Figure]) {

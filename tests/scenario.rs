@@ -403,9 +403,17 @@ fn a_file_without_the_tables_of_the_controllers_it_does_not_use_validates_and_ru
     // Without the baselines' tables, and with `[controller]` holding nothing but the scheme:
     // both are valid, and every controller then runs on the paper scenario's defaults, so every
     // summary is exactly the paper's.
-    let no_baselines = without_tables(&["adaptive", "lewis"]);
+    let baselines = [
+        "adaptive",
+        "lewis",
+        "composite",
+        "concurrent",
+        "dnn_lyap",
+        "neural_fly",
+    ];
+    let no_baselines = without_tables(&baselines);
     assert!(!no_baselines.contains("[controller.lewis]"));
-    let mut bare = without_tables(&["nn", "adaptive", "lewis"]);
+    let mut bare = without_tables(&[&["nn"][..], &baselines].concat());
     for key in ["kp =", "kd =", "accel_filter_hz", "singular_det"] {
         bare = bare
             .lines()
@@ -415,7 +423,7 @@ fn a_file_without_the_tables_of_the_controllers_it_does_not_use_validates_and_ru
     }
     assert!(!bare.contains("[controller.") && !bare.contains("kp ="));
     let paper = every_summary(PAPER_TOML);
-    assert_eq!(paper.len(), 8);
+    assert_eq!(paper.len(), common::ALL.len());
     assert_eq!(every_summary(&no_baselines), paper);
     assert_eq!(every_summary(&bare), paper);
     // A table given only in part is merged over its defaults, as `base =` merges files.
@@ -532,7 +540,7 @@ fn the_readmes_example_scenario_validates_and_runs_every_controller() {
         .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(sc.events.len(), 1);
     let rows = armlab::experiment::compare(&sc, common::reg().all()).unwrap();
-    assert_eq!(rows.len(), 8);
+    assert_eq!(rows.len(), common::ALL.len());
     // Every controller follows the circle (the baselines by inverse kinematics), and every NN
     // scheme ends below ct despite the payload.
     let ct = common::by_scheme(&rows, "ct").rms_error_late_m;

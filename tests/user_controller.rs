@@ -187,8 +187,8 @@ fn a_user_reimplementation_of_ct_gives_exactly_cts_summary_in_compare() {
     let rows = compare(&sc, reg.all()).unwrap();
     assert_eq!(
         rows.len(),
-        10,
-        "the eight built-ins and the two of this file"
+        common::ALL.len() + 2,
+        "the built-ins and the two of this file"
     );
     let (ct, mine) = (
         common::by_scheme(&rows, "ct"),

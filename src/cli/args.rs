@@ -314,6 +314,19 @@ pub enum Command {
     Tune(TuneArgs),
     /// Run the robustness suite for every controller and print the matrix.
     Robustness(RobustnessArgs),
+    /// Train Neural-Fly's basis from a recipe (bases/NAME.toml) on armlab's own runs over
+    /// randomised conditions, bit for bit the same on every run.
+    TrainBasis(TrainBasisArgs),
+}
+
+/// The arguments of `armlab train-basis`.
+#[derive(clap::Args, Debug)]
+pub struct TrainBasisArgs {
+    /// The recipe file (TOML).
+    pub recipe: PathBuf,
+    /// Write the basis here (default: the recipe's path with `.json`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// The arguments of `armlab margins`.

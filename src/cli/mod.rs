@@ -6,6 +6,7 @@
 //! failure.
 
 pub mod args;
+mod basis;
 pub mod commands;
 pub mod progress;
 pub mod signals;
@@ -191,5 +192,6 @@ pub fn execute_with(cli: Cli, reg: &Registry) -> Result<(), Error> {
         Command::Robustness(a) => a.run(reg),
         Command::Margins(a) => a.run(reg),
         Command::Tune(a) => a.run(reg),
+        Command::TrainBasis(a) => a.run(reg),
     }
 }

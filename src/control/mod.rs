@@ -9,6 +9,10 @@
 //! - [`adaptive`] and [`lewis`]: the two baselines from the field, Slotine–Li adaptive computed
 //!   torque and Lewis's NN controller, both in joint space on the [`reference`] that inverse
 //!   kinematics makes of the desired path.
+//! - [`composite`], [`concurrent`], [`dnn_lyap`] and [`neural_fly`]: the field's newer methods,
+//!   also in joint space (Slotine–Li composite adaptation, Chowdhary–Johnson concurrent learning,
+//!   Patil et al.'s deep network with every layer adapted, O'Connell et al.'s Neural-Fly), with
+//!   the pieces they share in [`joint`].
 //! - [`id`]: a controller's name, as the small `Copy` value records carry.
 //!
 //! Which controllers exist, what their scenario tables hold and how commands find them is the
@@ -16,10 +20,16 @@
 
 pub mod adaptive;
 pub mod compensator;
+pub mod composite;
 pub mod computed_torque;
+pub mod concurrent;
+pub mod dense;
+pub mod dnn_lyap;
 pub mod id;
+pub mod joint;
 pub mod laws;
 pub mod lewis;
+pub mod neural_fly;
 pub mod nn;
 pub mod reference;
 pub mod scheme;

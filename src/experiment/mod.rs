@@ -3,6 +3,7 @@
 //! benchmarks).
 //!
 //! - [`batch`]: how [`run_many`] runs many cases in one rapier world per thread;
+//! - [`basis`]: training Neural-Fly's basis on armlab's own runs over randomised conditions;
 //! - [`robustness`]: every controller on every scenario of a suite;
 //! - [`sweep`]: sweep files, their cases, shards and merging;
 //! - [`margins`]: the working interval of η of every scheme on every scenario of a suite;
@@ -11,6 +12,7 @@
 //! - [`claims`]: the paper's claims and the README's headline verdicts, decided in one place;
 //! - [`paper`]: every controller recorded on one scenario, and the evidence for the claims.
 
+pub mod basis;
 pub mod batch;
 pub mod claims;
 pub mod front;

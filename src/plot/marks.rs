@@ -78,6 +78,25 @@ fn draw_mark<DB: DrawingBackend>(
             b.draw_line((c.0 - r, c.1), (c.0 + r, c.1), &thick)?;
             b.draw_line((c.0, c.1 - r), (c.0, c.1 + r), &thick)
         }
+        Mark::TriangleDown => {
+            let v = closed(&[(0, r), (r, -r * 4 / 5), (-r, -r * 4 / 5)]);
+            b.fill_polygon(v[..3].to_vec(), &fill)?;
+            b.draw_path(v, &ink)
+        }
+        Mark::Hexagon => {
+            let (h, w) = (r / 2, r * 7 / 8);
+            let v = closed(&[(0, -r), (w, -h), (w, h), (0, r), (-w, h), (-w, -h)]);
+            b.fill_polygon(v[..6].to_vec(), &fill)?;
+            b.draw_path(v, &ink)
+        }
+        Mark::FilledSquare => {
+            let q = r * 8 / 10;
+            b.draw_rect((c.0 - q, c.1 - q), (c.0 + q, c.1 + q), &ink.filled(), true)
+        }
+        Mark::FilledDiamond => {
+            let v = closed(&[(0, -r), (r, 0), (0, r), (-r, 0)]);
+            b.fill_polygon(v[..4].to_vec(), &ink.filled())
+        }
         Mark::Star => {
             let thick = ShapeStyle {
                 stroke_width: 3,

@@ -35,6 +35,14 @@ pub enum Mark {
     Star,
     /// A filled disc.
     Disc,
+    /// An open triangle, point down.
+    TriangleDown,
+    /// An open hexagon.
+    Hexagon,
+    /// A filled square.
+    FilledSquare,
+    /// A filled diamond.
+    FilledDiamond,
 }
 
 /// A controller's pen: colour (RGB), dash and marker.

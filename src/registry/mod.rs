@@ -14,6 +14,10 @@
 //! | [`oracle`] | `oracle`, computed torque on the exact model |
 //! | [`adaptive`] | Slotine–Li adaptive computed torque, `[controller.adaptive]` |
 //! | [`lewis`] | Lewis, Yeşildirek & Liu's NN controller, `[controller.lewis]` |
+//! | [`composite`] | Slotine & Li's composite adaptation, `[controller.composite]` |
+//! | [`concurrent`] | Chowdhary & Johnson's concurrent learning, `[controller.concurrent]` |
+//! | [`dnn_lyap`] | Patil et al.'s deep network, every layer adapted, `[controller.dnn_lyap]` |
+//! | [`neural_fly`] | O'Connell et al.'s Neural-Fly on a trained basis, `[controller.neural_fly]` |
 //!
 //! Adding a built-in is one new file here with a `specs()` function, and its name in the
 //! [`builtins!`] list below.
@@ -44,7 +48,9 @@ macro_rules! builtins {
 
 // The paper's table first (ct, the four schemes, the oracle), then the baselines from the field,
 // so that the paper's rows keep their places.
-builtins!(ct, schemes, oracle, adaptive, lewis);
+builtins!(
+    ct, schemes, oracle, adaptive, lewis, composite, concurrent, dnn_lyap, neural_fly
+);
 
 pub use look::{Dash, Mark, Pen};
 pub use spec::{
@@ -258,7 +264,8 @@ mod tests {
                     a.name(),
                     b.name()
                 );
-                if i < 8 {
+                let builtins = Registry::builtin().all().len();
+                if i < builtins {
                     // A spare pen never takes a built-in's colour.
                     assert_ne!(
                         pa.rgb,
@@ -268,7 +275,7 @@ mod tests {
                         b.name()
                     );
                 }
-                if j < 8 {
+                if j < builtins {
                     // The built-ins differ in marker too.
                     assert_ne!(
                         pa.mark,
@@ -299,11 +306,22 @@ mod tests {
     }
 
     #[test]
-    fn the_builtins_are_the_eight_in_the_papers_order() {
+    fn the_builtins_are_the_papers_then_the_fields_in_order() {
         assert_eq!(
             Registry::builtin().names(),
             [
-                "ct", "tau", "force", "u", "xd", "oracle", "adaptive", "lewis"
+                "ct",
+                "tau",
+                "force",
+                "u",
+                "xd",
+                "oracle",
+                "adaptive",
+                "lewis",
+                "composite",
+                "concurrent",
+                "dnn_lyap",
+                "neural_fly"
             ]
         );
     }

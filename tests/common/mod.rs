@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 pub mod cases;
+pub mod params;
 
 use armlab::experiment::run_scenario;
 use armlab::registry::{ControllerSpec, Registry};
@@ -42,8 +43,19 @@ pub fn load(f: &str) -> Scenario {
 }
 
 /// Every built-in controller, in the tables' order.
-pub const ALL: [&str; 8] = [
-    "ct", "tau", "force", "u", "xd", "oracle", "adaptive", "lewis",
+pub const ALL: [&str; 12] = [
+    "ct",
+    "tau",
+    "force",
+    "u",
+    "xd",
+    "oracle",
+    "adaptive",
+    "lewis",
+    "composite",
+    "concurrent",
+    "dnn_lyap",
+    "neural_fly",
 ];
 
 /// The paper's four NN schemes.
