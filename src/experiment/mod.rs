@@ -14,6 +14,7 @@
 
 pub mod basis;
 pub mod batch;
+pub mod benchmark;
 pub mod claims;
 pub mod front;
 pub mod margins;

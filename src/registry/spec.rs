@@ -128,6 +128,10 @@ pub struct RateSpec {
     pub lo: f64,
     /// Highest rate of the scan.
     pub hi: f64,
+    /// A key of the controller's table that multiplies its effective step after anything that
+    /// changes it (a step cap, a normalisation); `None` when the rate is the step itself, so
+    /// that scaling the rate scales the step.
+    pub step_scale_key: Option<String>,
 }
 
 impl RateSpec {
@@ -138,7 +142,14 @@ impl RateSpec {
             symbol: symbol.into(),
             lo,
             hi,
+            step_scale_key: None,
         }
+    }
+
+    /// With a key that multiplies the effective step (see [`RateSpec::step_scale_key`]).
+    pub fn with_step_scale(mut self, key: &str) -> Self {
+        self.step_scale_key = Some(key.into());
+        self
     }
 }
 
@@ -432,6 +443,32 @@ impl ControllerSpec {
             set_path(own, k, toml::Value::Float(scaled));
         }
         set_path(own, &r.keys[0], toml::Value::Float(rate));
+    }
+
+    /// Multiply its effective step on `sc` by `k`: through its step-scale key (after any cap
+    /// of its law), or, without one, by scaling its rate. Nothing for a controller without a
+    /// rate.
+    pub fn scale_step(&self, sc: &mut Scenario, k: f64) {
+        let (Some(r), Some(t)) = (self.rate.as_ref(), self.table.as_ref()) else {
+            return;
+        };
+        match &r.step_scale_key {
+            Some(key) => {
+                let old = get_path(&t.effective(sc), key)
+                    .and_then(number)
+                    .unwrap_or(1.0);
+                set_path(
+                    sc.controller_table_mut(t.key()),
+                    key,
+                    toml::Value::Float(old * k),
+                );
+            }
+            None => {
+                if let Some(rate) = self.rate_on(sc) {
+                    self.set_rate(sc, rate * k);
+                }
+            }
+        }
     }
 
     /// Check that `sc` lets this controller run: its number of links, its table, then its
