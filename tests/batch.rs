@@ -368,7 +368,7 @@ fn json_without_timing(path: &Path) -> serde_json::Value {
 fn a_sweep_with_every_effect_writes_the_same_tables_and_logs_batched_and_unbatched() {
     let file = "tests/data/sweep_batch_identity.toml";
     let sweep = Sweep::load(Path::new(file), common::reg()).unwrap();
-    assert_eq!(sweep.cases.len(), 384);
+    assert_eq!(sweep.cases.len(), 48 * common::ALL.len());
     let d = tmp_dir("batch-identity");
     let (one, many) = (d.join("batch1"), d.join("batched"));
     let o = armlab(&[
@@ -403,7 +403,7 @@ fn a_sweep_with_every_effect_writes_the_same_tables_and_logs_batched_and_unbatch
             logs += 1;
         }
     }
-    assert_eq!(logs, 384);
+    assert_eq!(logs, sweep.cases.len());
     // The sweep exercised what it claims: divergences among completed runs, and the tight joint
     // limit held joint 1 at 0.6 rad where the path asks 0.7 (the late error of ct is then far
     // above the loose limit's).
@@ -413,8 +413,9 @@ fn a_sweep_with_every_effect_writes_the_same_tables_and_logs_batched_and_unbatch
         .filter(|r| r["summary"]["diverged"] == true)
         .count();
     assert!(
-        diverged > 20 && diverged < 200,
-        "{diverged} of 384 diverged"
+        diverged > 20 && diverged < sweep.cases.len() / 2,
+        "{diverged} of {} diverged",
+        sweep.cases.len()
     );
     let late_ct = |limit: &str| -> f64 {
         let v: Vec<f64> = results
@@ -450,7 +451,7 @@ fn compare_prints_the_same_rows_batched_and_unbatched() {
         v
     };
     let alone = rows("1");
-    assert_eq!(alone.len(), 8);
+    assert_eq!(alone.len(), common::ALL.len());
     assert_eq!(alone, rows("8"));
     assert_eq!(alone, rows("2"));
 }

@@ -348,7 +348,7 @@ fn the_committed_v1_reference_values_are_what_the_reference_set_gives_on_two_sce
 }
 
 #[test]
-fn the_v1_protocol_fixes_five_seeds_three_suites_and_its_quick_subset_loads() {
+fn the_v1_protocol_fixes_five_seeds_four_suites_and_its_quick_subset_loads() {
     let reg = Registry::builtin();
     let p = Protocol::load(Path::new("benchmarks/v1.toml"), &reg, false).unwrap();
     assert!(p.seeds.len() >= 5);
@@ -365,7 +365,7 @@ fn the_v1_protocol_fixes_five_seeds_three_suites_and_its_quick_subset_loads() {
     );
     // The protocol's seeds replace the generalisation suite's seed_* scenarios.
     assert!(!p.scenarios.iter().any(|s| s.name.starts_with("seed_")));
-    assert_eq!(p.scenarios.len(), 16 + 11 + 15);
+    assert_eq!(p.scenarios.len(), 16 + 11 + 15 + 14);
     let refv = reference::read(&p).unwrap();
     assert_eq!(refv.scenarios.len(), p.scenarios.len());
     let q = Protocol::load(Path::new("benchmarks/v1.toml"), &reg, true).unwrap();

@@ -187,8 +187,8 @@ fn a_user_reimplementation_of_ct_gives_exactly_cts_summary_in_compare() {
     let rows = compare(&sc, reg.all()).unwrap();
     assert_eq!(
         rows.len(),
-        10,
-        "the eight built-ins and the two of this file"
+        common::ALL.len() + 2,
+        "the built-ins and the two of this file"
     );
     let (ct, mine) = (
         common::by_scheme(&rows, "ct"),
@@ -435,6 +435,7 @@ fn a_user_controller_enters_the_benchmark_and_scores_exactly_as_the_builtin_it_c
     let md = std::fs::read_to_string(dir.join("leaderboard.md")).unwrap();
     assert!(md.contains("| bias |"), "{md}");
     std::fs::remove_dir_all(&dir).ok();
+}
 
 /// `ct` whose command carries a NaN or an infinity in one of U, F or v from t = `at_s` on (its
 /// torque stays finite): a user's controller whose learning blew up in a part the runner did not

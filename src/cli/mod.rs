@@ -6,6 +6,7 @@
 //! failure.
 
 pub mod args;
+mod basis;
 pub mod commands;
 pub mod progress;
 pub mod signals;
@@ -197,5 +198,6 @@ pub fn execute_with(cli: Cli, reg: &Registry) -> Result<(), Error> {
             out_dir,
             json,
         } => benchmark_merge(&shards, out_dir.as_deref(), json),
+        Command::TrainBasis(a) => a.run(reg),
     }
 }
