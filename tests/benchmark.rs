@@ -356,7 +356,7 @@ fn the_v1_protocol_fixes_five_seeds_four_suites_and_its_quick_subset_loads() {
         p.scenarios.iter().map(|s| s.suite.as_str()).collect();
     assert_eq!(
         suites.into_iter().collect::<Vec<_>>(),
-        ["generalisation", "robustness", "three_link"]
+        ["generalisation", "robustness", "structural", "three_link"]
     );
     assert!(
         p.scenarios
