@@ -485,3 +485,80 @@ fn a_panic_in_one_case_fails_the_call_with_its_message_on_every_path() {
     let ok = compare(&sc, &reg.pick(&["ct".into()]).unwrap()).unwrap();
     assert!(!ok[0].diverged);
 }
+
+/// `MyCt` that can be downcast, for its batched form.
+struct BatchableCt(MyCt);
+
+impl Controller<2> for BatchableCt {
+    fn control(&mut self, s: &Sensed<2>, d: &Desired<2>) -> Command<2> {
+        self.0.control(s, d)
+    }
+
+    fn as_any(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
+    }
+}
+
+/// The batched form of `BatchableCt`: every arm's own law, in one call, counted.
+struct CountingBatch(
+    Arc<std::sync::atomic::AtomicUsize>,
+    Arc<std::sync::atomic::AtomicUsize>,
+);
+
+impl<const N: usize> armlab::registry::BatchControl<N> for CountingBatch {
+    fn control_batch(&mut self, arms: &mut [armlab::registry::BatchArm<'_, N>]) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.0.fetch_add(1, Relaxed);
+        self.1.fetch_add(arms.len(), Relaxed);
+        for a in arms.iter_mut() {
+            let (s, d) = (a.sensed, a.desired);
+            a.command = a.controller.control(&s, &d);
+        }
+    }
+}
+
+/// How `CountingBatch` is made for a world.
+struct Counting(
+    Arc<std::sync::atomic::AtomicUsize>,
+    Arc<std::sync::atomic::AtomicUsize>,
+);
+
+impl armlab::registry::BatchAnyLinks for Counting {
+    fn start<const N: usize>(&self) -> Box<dyn armlab::registry::BatchControl<N>> {
+        Box::new(CountingBatch(self.0.clone(), self.1.clone()))
+    }
+}
+
+#[test]
+fn a_rust_controllers_batched_form_answers_a_worlds_instants_in_one_call_with_the_same_results() {
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let mut sc = Scenario::paper();
+    sc.timing.duration_s = 2.0;
+    let (calls, arms) = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
+    let batched = ControllerSpec::new("batched_ct", "ct, batched", |sc| {
+        Ok(Box::new(BatchableCt(MyCt::new(sc))))
+    })
+    .with_batch(Counting(calls.clone(), arms.clone()));
+    let reg = Registry::builtin()
+        .with(batched)
+        .unwrap()
+        .with(my_ct())
+        .unwrap();
+    let names: Vec<String> = ["batched_ct"; 8]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(["my_ct".to_string()])
+        .collect();
+    let rows = compare(&sc, &reg.pick(&names).unwrap()).unwrap();
+    for r in &rows[..8] {
+        assert_eq!(numbers(r), numbers(&rows[8]), "batched equals per arm");
+    }
+    // 200 instants of 8 runs on (at most) 2 worlds: at most 2 calls an instant, 8 arms each
+    // instant in all.
+    assert_eq!(arms.load(Relaxed), 8 * 200);
+    assert!(
+        calls.load(Relaxed) <= 2 * 200,
+        "{} calls",
+        calls.load(Relaxed)
+    );
+}

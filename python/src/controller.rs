@@ -43,11 +43,17 @@ pub struct Shared {
     error: Mutex<Option<PyErr>>,
     stop: AtomicBool,
     ran: Mutex<Option<Py<PyAny>>>,
+    arms: std::sync::atomic::AtomicU64,
 }
 
 impl Shared {
+    /// A number for the next run's controller, unique in the call.
+    fn next_arm(&self) -> u64 {
+        self.arms.fetch_add(1, Ordering::Relaxed)
+    }
+
     /// Keep `e` if it is the first error, and stop every run.
-    fn fail(&self, e: PyErr) {
+    pub(crate) fn fail(&self, e: PyErr) {
         let mut slot = self.error.lock().unwrap_or_else(|p| p.into_inner());
         slot.get_or_insert(e);
         self.stop.store(true, Ordering::Relaxed);
@@ -205,12 +211,16 @@ impl Obs {
 }
 
 /// A Python controller in the loop, for an arm of any supported number of links.
-struct PyController {
-    obj: Py<PyAny>,
-    name: &'static str,
-    model: Py<Model>,
+pub(crate) struct PyController {
+    pub(crate) obj: Py<PyAny>,
+    pub(crate) name: &'static str,
+    pub(crate) model: Py<Model>,
     shared: std::sync::Arc<Shared>,
-    failure: Option<String>,
+    pub(crate) failure: Option<String>,
+    /// The table in effect on its run's scenario (its `params`), if it has one.
+    pub(crate) params: Option<toml::Table>,
+    /// Its number among the runs of its call (`obs.arm` of a batched call).
+    pub(crate) arm: u64,
 }
 
 impl PyController {
@@ -245,9 +255,9 @@ impl PyController {
 /// Which call of `control()` a message is about: "controller `NAME` at t = T s: control()",
 /// written only when a message is made, never in the loop.
 #[derive(Clone, Copy)]
-struct At<'a> {
-    name: &'a str,
-    t_s: f64,
+pub(crate) struct At<'a> {
+    pub(crate) name: &'a str,
+    pub(crate) t_s: f64,
 }
 
 impl std::fmt::Display for At<'_> {
@@ -274,7 +284,7 @@ impl std::fmt::Display for Returned<'_> {
 
 /// The keys of a dict that `control()` may return: `tau` and what a built-in's command also
 /// carries (the logs' U, F, Φ, v, the damped-inverse flag, and Σ|w| of what it adapts).
-const COMMAND_KEYS: [&str; 7] = ["tau", "u", "f", "phi", "v", "singular", "param_l1"];
+pub(crate) const COMMAND_KEYS: [&str; 7] = ["tau", "u", "f", "phi", "v", "singular", "param_l1"];
 
 /// What `control()` returned as a command: an array is the torque alone; a dict has `tau` and
 /// any of the other [`COMMAND_KEYS`] (missing ones are zero, as for a built-in that has none).
@@ -372,13 +382,17 @@ impl<const N: usize> Controller<N> for PyController {
     fn failure(&mut self) -> Option<String> {
         self.failure.take()
     }
+
+    fn as_any(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
+    }
 }
 
 /// `collections.abc.Mapping`, looked up once.
 static MAPPING: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
 /// Whether `v` is a mapping (a read-only `MappingProxyType`, say) other than a dict.
-fn is_mapping(v: &Bound<'_, PyAny>) -> PyResult<bool> {
+pub(crate) fn is_mapping(v: &Bound<'_, PyAny>) -> PyResult<bool> {
     let py = v.py();
     let m = MAPPING.get_or_try_init(py, || {
         py.import("collections.abc")?
@@ -450,6 +464,8 @@ impl BuildAnyLinks for PyBuild {
                 model,
                 shared: self.shared.clone(),
                 failure: None,
+                params: self.table.as_ref().map(|t| t.effective(sc)),
+                arm: self.shared.next_arm(),
             }) as Built<N>)
         })
     }
@@ -613,6 +629,17 @@ impl PySpec {
         }
         if let Some(u) = phi_unit {
             spec = spec.with_phi_unit(u);
+        }
+        if let Some(cb) = optional(obj, "control_batch", &name)? {
+            if !cb.is_callable() {
+                return Err(badly_defined(py, &name, "control_batch must be a method"));
+            }
+            let name = spec.name();
+            spec = spec.with_batch(crate::batched::PyBatchBuild {
+                source: obj.clone().unbind(),
+                shared: shared.clone(),
+                name,
+            });
         }
         Ok(spec)
     }

@@ -8,6 +8,7 @@
 //! works on threads of its own, which keep their Python thread states, while Python's main
 //! thread watches for Ctrl-C ([`interruptible`]).
 
+mod batched;
 mod calls;
 mod controller;
 mod convert;
@@ -238,6 +239,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<calls::Run>()?;
     m.add_class::<model::Model>()?;
     m.add_class::<controller::Obs>()?;
+    m.add_class::<batched::BatchObs>()?;
+    m.add_class::<batched::BatchModel>()?;
     m.add_class::<env::VecEnv>()?;
     m.add_function(wrap_pyfunction!(env::observation_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
