@@ -125,7 +125,10 @@ class ArmEnv(gymnasium.Env):
         _no_options(options)
         obs = self._sim.reset([_draw(self.np_random)])
         self._t, self._running = 0.0, True
-        return obs[0].copy(), {"t": 0.0}
+        info = {"t": 0.0}
+        if self._sim.randomized:
+            info["randomize"] = self._sim.draws(0)
+        return obs[0].copy(), info
 
     def step(self, action):
         if not self._running:
@@ -254,7 +257,16 @@ class ArmVectorEnv(VectorEnv):
         self._ready = True
         self._autoreset[mask] = False
         self._t[mask] = 0.0
-        return (obs.copy() if self.copy else obs), {"t": np.where(mask, 0.0, 0.0), "_t": mask.copy()}
+        info = self._draws({"t": np.zeros(self.num_envs), "_t": mask.copy()}, mask)
+        return (obs.copy() if self.copy else obs), info
+
+    def _draws(self, info: dict, started: np.ndarray) -> dict:
+        """``info`` with the ``[randomize]`` draws of the arms that ``started`` new episodes, as
+        ``SyncVectorEnv`` gathers their reset infos."""
+        if self._sim.randomized:
+            for i in np.flatnonzero(started):
+                info = self._add_info(info, {"randomize": self._sim.draws(int(i))}, int(i))
+        return info
 
     def step(self, actions):
         if not self._ready:
@@ -267,7 +279,7 @@ class ArmVectorEnv(VectorEnv):
             result = self._sim.step(actions)
         obs, rew, term, trunc, t, e, stepped, diverged = result
         rew, term, trunc, t = rew.copy(), term.copy(), trunc.copy(), t.copy()
-        info = _step_info(n, t, e, stepped, diverged)
+        info = self._draws(_step_info(n, t, e, stepped, diverged), restarting)
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
             ended = term | trunc
             if ended.any():
@@ -277,13 +289,14 @@ class ArmVectorEnv(VectorEnv):
                 info["final_obs"], info["_final_obs"] = final_obs, ended.copy()
                 info["final_info"], info["_final_info"] = _final_info(info, ended), ended.copy()
                 obs = self._sim.reset(self._episode_seeds(ended), ended)
+                info = self._draws(info, ended)
                 # The new episode's reset info ({"t": 0}) replaces the step's at the top level.
                 t[ended] = 0.0
-                info["e_norm"][ended], info["_e_norm"][ended] = 0.0, False
-                if "diverged" in info:
-                    info["diverged"][ended], info["_diverged"][ended] = None, False
-                    if not info["_diverged"].any():
-                        del info["diverged"], info["_diverged"]
+                for key, empty in (("e_norm", 0.0), ("diverged", None)):
+                    if key in info:
+                        info[key][ended], info[f"_{key}"][ended] = empty, False
+                        if not info[f"_{key}"].any():
+                            del info[key], info[f"_{key}"]
         self._t = t
         self._autoreset = term | trunc
         return (obs.copy() if self.copy else obs), rew, term, trunc, info
@@ -298,7 +311,9 @@ def _step_info(n: int, t: np.ndarray, e: np.ndarray, stepped: np.ndarray, diverg
     """A step's info as ``SyncVectorEnv`` gathers ``ArmEnv`` s' infos: every arm's ``t``; the
     stepped arms' ``e_norm`` (an arm that started a new episode has the reset's info, ``t``
     alone); the reasons of the arms that diverged; each with its ``_key`` mask."""
-    info = {"t": t, "_t": np.ones(n, dtype=bool), "e_norm": np.where(stepped, e, 0.0), "_e_norm": stepped.copy()}
+    info = {"t": t, "_t": np.ones(n, dtype=bool)}
+    if stepped.any():
+        info["e_norm"], info["_e_norm"] = np.where(stepped, e, 0.0), stepped.copy()
     if diverged:
         why = np.full(n, None, dtype=object)
         for i, d in diverged:

@@ -73,6 +73,8 @@ pub struct Run {
     /// The copy of a Python controller that ran (its state after the run), or None for a
     /// built-in.
     controller: Option<Py<PyAny>>,
+    /// The scenario's `[randomize]` draws for its seed (key → value; empty without one).
+    randomize: Py<PyAny>,
 }
 
 #[pymethods]
@@ -95,7 +97,12 @@ impl Run {
         rec: &Recorder<N>,
         log: Option<PathBuf>,
         controller: Option<Py<PyAny>>,
+        draws: &[armlab::scenario::randomize::Draw],
     ) -> PyResult<Self> {
+        let randomize = PyDict::new(py);
+        for (k, v) in draws {
+            randomize.set_item(k, crate::convert::to_py(py, v)?)?;
+        }
         let k = rec.records.len();
         let rows = |f: &dyn Fn(&armlab::sim::Record<N>) -> armlab::arm::VecN<N>| {
             let a = Array2::from_shape_fn((k, N), |(i, j)| f(&rec.records[i])[j]);
@@ -135,6 +142,7 @@ impl Run {
             summary,
             log,
             controller,
+            randomize: randomize.into_any().unbind(),
         })
     }
 }
@@ -263,7 +271,8 @@ fn run_n<const N: usize>(
         }
         r => finish(py, shared, r)?,
     }
-    Run::new(py, &rec, out, shared.take_ran())
+    let draws = sc.drawn().map_err(|e| py_err(py, e))?;
+    Run::new(py, &rec, out, shared.take_ran(), draws.drawn_values())
 }
 
 /// Every controller of `controllers` (None: every built-in) on `scenario`, in parallel: the

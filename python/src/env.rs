@@ -140,6 +140,8 @@ struct Episode<const N: usize> {
     over: bool,
     /// Why its run diverged, if it did.
     diverged: Option<String>,
+    /// The `[randomize]` draws of its scenario.
+    draws: Vec<armlab::scenario::randomize::Draw>,
 }
 
 /// Arms in one rapier world, each its own episode.
@@ -179,6 +181,7 @@ impl<const N: usize> World<N> {
             obs,
             over: false,
             diverged: None,
+            draws: sc.drawn_values().to_vec(),
         });
     }
 
@@ -397,7 +400,7 @@ impl<const N: usize> Many<N> {
             if mask.is_some_and(|m| !m[i]) {
                 continue;
             }
-            let sc = self.seeded(seeds[i]);
+            let sc = self.seeded(py, seeds[i])?;
             self.worlds[w].start(&sc, j);
             let ep = self.worlds[w].arms[j].as_ref().expect("started");
             for (k, v) in ep.obs[..obs_len(N)].iter().enumerate() {
@@ -407,11 +410,12 @@ impl<const N: usize> Many<N> {
         Ok(())
     }
 
-    /// The scenario of an episode seeded with `seed`.
-    fn seeded(&self, seed: u64) -> Sc {
+    /// The scenario of an episode seeded with `seed`, with its `[randomize]` draws.
+    fn seeded(&self, py: Python<'_>, seed: u64) -> PyResult<Sc> {
         let mut sc = self.sc.clone();
         sc.seed = seed;
-        sc
+        let drawn = sc.drawn().map_err(|e| crate::errors::py_err(py, e))?;
+        Ok(drawn.into_owned())
     }
 
     /// One step of every running arm but those `restart` selects, with `actions` (n, N) in
@@ -457,7 +461,7 @@ impl<const N: usize> Many<N> {
                 }
                 self.taus[w][j] = tau;
                 self.restarts[w][j] = match restart {
-                    Some((m, s)) if m[i] => Some(self.seeded(s[i])),
+                    Some((m, s)) if m[i] => Some(self.seeded(py, s[i])?),
                     _ => None,
                 };
             }
@@ -528,6 +532,20 @@ impl<const N: usize> Many<N> {
             }
         }
         Ok(diverged)
+    }
+
+    /// Arm `i`'s episode's `[randomize]` draws, as a dict.
+    fn draws<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let d = pyo3::types::PyDict::new(py);
+        let Some(&(w, j)) = self.at.get(i) else {
+            return Err(PyValueError::new_err(format!("arm {i}: no such arm")));
+        };
+        if let Some(ep) = &self.worlds[w].arms[j] {
+            for (k, v) in &ep.draws {
+                d.set_item(k, crate::convert::to_py(py, v)?)?;
+            }
+        }
+        Ok(d)
     }
 
     fn true_q<'py>(&mut self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
@@ -678,6 +696,17 @@ impl VecEnv {
     fn true_q<'py>(&mut self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
         on_links!(&mut self.inner, |m| m.true_q(py, i))
     }
+
+    /// Arm `i`'s episode's `[randomize]` draws (key → value; empty without `[randomize]`).
+    fn draws<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        on_links!(&self.inner, |m| m.draws(py, i))
+    }
+
+    /// True when the scenario has a `[randomize]` table.
+    #[getter]
+    fn randomized(&self) -> bool {
+        on_links!(&self.inner, |m| !m.sc.randomize.is_empty())
+    }
 }
 
 /// Most control instants whose desired states [`observation_bounds`] samples; past it the
@@ -689,7 +718,8 @@ pub const MAX_BOUND_SAMPLES: usize = 1_000_000;
 const NOISE_SIGMAS: f64 = 10.0;
 
 /// Bounds that every observation of an episode of `scenario` lies within but that of the step
-/// where it diverged: (low, high), 5N values each. The joint rate stays within the divergence
+/// where it diverged: (low, high), 5N values each; those that a `[randomize]` of the start
+/// pose, the noise or the path moves are left open. The joint rate stays within the divergence
 /// bound (100 rad/s) until the run diverges, so q̇ lies within ±100 rad/s and q within q₀ ± 100
 /// rad/s × the duration, each widened by 10σ of its sensor noise; the desired state is observed
 /// only at control instants, whose values are taken as they are (exact, for up to
@@ -711,16 +741,25 @@ fn bounds<const N: usize>(sc: &Sc) -> (Vec<f64>, Vec<f64>) {
         vec![f64::NEG_INFINITY; obs_len(N)],
         vec![f64::INFINITY; obs_len(N)],
     );
+    // What `[randomize]` draws per episode is not known here: the bounds it moves stay open.
+    let drawn = |prefixes: &[&str]| {
+        sc.randomized_keys()
+            .any(|k| prefixes.iter().any(|p| k.starts_with(p)))
+    };
     let q0 = sc.q0::<N>();
     let q_margin = RATE * sc.timing.duration_s + NOISE_SIGMAS * sc.io.q_noise_rad;
     let qd_margin = RATE + NOISE_SIGMAS * sc.io.qd_noise_radps;
     for i in 0..N {
-        (lo[i], hi[i]) = (q0[i] - q_margin, q0[i] + q_margin);
-        (lo[N + i], hi[N + i]) = (-qd_margin, qd_margin);
+        if !drawn(&["arm.q0_rad", "io.q_noise_rad"]) {
+            (lo[i], hi[i]) = (q0[i] - q_margin, q0[i] + q_margin);
+        }
+        if !drawn(&["io.qd_noise_radps"]) {
+            (lo[N + i], hi[N + i]) = (-qd_margin, qd_margin);
+        }
     }
     let t = &sc.timing;
     let k = (t.duration_s / t.control_period_s).round() as usize;
-    if k <= MAX_BOUND_SAMPLES {
+    if k <= MAX_BOUND_SAMPLES && !drawn(&["trajectory", "arm.q0_rad"]) {
         let traj = sc.trajectory::<N>();
         let (mut dlo, mut dhi) = (
             [f64::INFINITY; 3 * MAX_LINKS],

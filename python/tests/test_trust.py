@@ -6,6 +6,7 @@ regression fails here instead of hanging the suite."""
 import copy
 import math
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -31,11 +32,13 @@ def child(code: str, timeout: float = 90.0) -> str:
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        start_new_session=True,
     )
     try:
         out, _ = p.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        p.kill()
+        # The whole session: a forked grandchild that hangs holds the pipe open too.
+        os.killpg(p.pid, signal.SIGKILL)
         out, _ = p.communicate()
         raise AssertionError(f"the child did not end within {timeout} s (a hang):\n{out}")
     assert p.returncode == 0, f"exit {p.returncode}:\n{out}"

@@ -163,16 +163,17 @@ where
     F: Fn(usize) -> anyhow::Result<S>,
 {
     let c = cases[i];
+    let sc = super::drawn_case(c)?;
     // The controller before the sinks, so that one that refuses to be built leaves no log.
-    let controller = c.controller.build::<N>(c.scenario)?;
+    let controller = c.controller.build::<N>(&sc)?;
     let sinks = make(i)?;
     Ok(Flight {
         index: i,
-        arm: world.insert(c.scenario.arm_spec()),
-        runner: Runner::new(&c.scenario.run_config(c.controller.id())),
+        arm: world.insert(sc.arm_spec()),
+        runner: Runner::new(&sc.run_config(c.controller.id())),
         spec: c.controller,
         controller,
-        traj: c.scenario.trajectory(),
+        traj: sc.trajectory(),
         sinks,
         due: None,
         command: None,

@@ -39,8 +39,10 @@ pub fn run_scenario<const N: usize>(
 ) -> Result<Outcome> {
     same_links::<N>(sc)?;
     controller.check(sc).map_err(|b| sc.refuse(&b))?;
-    let built = controller.build::<N>(sc)?;
-    run_built(sc, controller, built, sinks, stop)
+    let sc = sc.drawn()?;
+    controller.check(&sc).map_err(|b| sc.refuse(&b))?;
+    let built = controller.build::<N>(&sc)?;
+    run_built(&sc, controller, built, sinks, stop)
 }
 
 /// An error unless `sc` is an arm of N links.
@@ -235,21 +237,12 @@ where
         }
         let c = cases[i];
         // The controller before the sinks, so that one that refuses to be built leaves no log.
-        let result = c
-            .controller
-            .build::<N>(c.scenario)
-            .map_err(anyhow::Error::from)
-            .and_then(|built| {
-                let mut sinks = make(i)?;
-                let outcome = run_built(
-                    c.scenario,
-                    c.controller,
-                    built,
-                    &mut sinks.sinks(),
-                    par.stop,
-                )?;
-                Ok((outcome, sinks))
-            });
+        let result = drawn_case(c).map_err(anyhow::Error::from).and_then(|sc| {
+            let built = c.controller.build::<N>(&sc)?;
+            let mut sinks = make(i)?;
+            let outcome = run_built(&sc, c.controller, built, &mut sinks.sinks(), par.stop)?;
+            Ok((outcome, sinks))
+        });
         if let Some(p) = par.progress {
             p();
         }
@@ -330,6 +323,16 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         .map(|s| s.to_string())
         .or_else(|| payload.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "a panic without a message".into())
+}
+
+/// The scenario a case runs on: its own, with its `[randomize]` draws for its seed (see
+/// [`Scenario::drawn`]), checked again for its controller.
+pub(crate) fn drawn_case<'a>(c: Case<'a>) -> Result<std::borrow::Cow<'a, Scenario>> {
+    let sc = c.scenario.drawn()?;
+    if !sc.drawn_values().is_empty() {
+        c.controller.check(&sc).map_err(|b| sc.refuse(&b))?;
+    }
+    Ok(sc)
 }
 
 /// Address space that must be free before a worker thread is started: its stack (2 MB by

@@ -112,6 +112,9 @@ impl<const N: usize> McapSink<N> {
         opts: LogOptions,
     ) -> anyhow::Result<Self> {
         let log_every = opts.log_every;
+        // The scenario the run builds from: with its `[randomize]` draws, which are listed.
+        let drawn = scenario.drawn()?;
+        let scenario = drawn.as_ref();
         let path_xy = desired_path(scenario);
         let meta = |name: &str, kv: &[(&str, String)]| Metadata {
             name: name.into(),
@@ -141,6 +144,15 @@ impl<const N: usize> McapSink<N> {
                 ],
             ),
         ];
+        let mut metadata = metadata;
+        if !scenario.drawn_values().is_empty() {
+            let draws: Vec<(&str, String)> = scenario
+                .drawn_values()
+                .iter()
+                .map(|(k, v)| (k.as_str(), v.to_string()))
+                .collect();
+            metadata.push(meta("randomize", &draws));
+        }
         let setup = Setup {
             arm: scenario.true_arm(),
             path_xy,

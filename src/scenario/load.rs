@@ -391,7 +391,7 @@ fn is_tagged(path: &str) -> bool {
 
 /// A merged table as a scenario: each controller's own table is kept as written (the registry
 /// reads it), the rest is deserialized.
-fn from_table(mut table: toml::Table, origins: Origins) -> Result<Scenario> {
+pub(super) fn from_table(mut table: toml::Table, origins: Origins) -> Result<Scenario> {
     let mut tables = std::collections::BTreeMap::new();
     if let Some(toml::Value::Table(c)) = table.get_mut("controller") {
         let keys: Vec<String> = c

@@ -16,6 +16,7 @@ pub mod build;
 pub mod describe;
 pub mod load;
 pub mod origin;
+pub mod randomize;
 pub mod schema;
 pub mod validate;
 
@@ -65,6 +66,12 @@ pub struct Scenario {
     /// Resource bounds (defaults apply when the table is absent).
     #[serde(default, skip_serializing_if = "is_default_limits")]
     pub limits: LimitsFile,
+    /// Conditions drawn anew for each run, from the seed (see [`randomize`]).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub randomize: randomize::RandomizeFile,
+    /// The draws this scenario was made with, when [`Scenario::drawn`] made it.
+    #[serde(skip)]
+    pub(crate) drawn: Vec<randomize::Draw>,
     /// Where each key was set (not part of the scenario's contents).
     #[serde(skip)]
     pub(crate) origins: Origins,
@@ -107,6 +114,7 @@ impl Scenario {
     fn parse_in(text: &str, file: &str, dir: Option<&Path>, overrides: &[String]) -> Result<Self> {
         let scenario = load::parse_text(text, file, dir, overrides)?;
         scenario.validate(file)?;
+        scenario.check_randomize(file)?;
         Ok(scenario)
     }
 
