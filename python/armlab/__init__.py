@@ -17,17 +17,25 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Optional, Sequence, Union
+from typing import Any, Iterable, List, Mapping, Optional, Sequence, Union
 
 from . import _native
 from ._errors import ArmlabError, ControllerError, LogError, ScenarioError
+from ._results import Choice, Margin, Probe, Record, RobustnessRow, Summary, SweepOutput
 from ._native import LINKS, SUPPORTED_LINKS, Model, Obs, Run, Scenario
 
 __all__ = [
     "LINKS",
     "SUPPORTED_LINKS",
     "ArmlabError",
+    "Choice",
     "ControllerError",
+    "Margin",
+    "Probe",
+    "Record",
+    "RobustnessRow",
+    "Summary",
+    "SweepOutput",
     "LogError",
     "ScenarioError",
     "Controller",
@@ -177,10 +185,10 @@ def run(scenario: Scenario, controller: ControllerLike = "tau", out: Optional[Pa
     return _native.run(scenario, controller, None if out is None else os.fspath(out))
 
 
-def compare(scenario: Scenario, controllers: Optional[Iterable[ControllerLike]] = None) -> list:
+def compare(scenario: Scenario, controllers: Optional[Iterable[ControllerLike]] = None) -> List[Summary]:
     """Every controller (names and/or Python controllers; None: every built-in) on one scenario,
     in parallel: the rows of ``compare --json``."""
-    return json.loads(_native.compare(scenario, _controllers(controllers)))
+    return [Summary.of(r) for r in _native.compare(scenario, _controllers(controllers))]
 
 
 def robustness(
@@ -188,34 +196,28 @@ def robustness(
     controllers: Optional[Iterable[ControllerLike]] = None,
     with_: Optional[PathLike] = None,
     set: Overrides = None,
-) -> list:
+) -> List[RobustnessRow]:
     """The robustness matrix (``robustness --json``): every controller on every scenario of the
     suite folder (None: the repository's ``scenarios/robustness``). ``with_`` is a file whose
     settings apply to every scenario first (``--with``), ``set`` overrides after it."""
-    return json.loads(
-        _native.robustness(
-            None if suite is None else os.fspath(suite),
-            _controllers(controllers),
-            _overrides(set),
-            None if with_ is None else os.fspath(with_),
-        )
+    rows = _native.robustness(
+        None if suite is None else os.fspath(suite),
+        _controllers(controllers),
+        _overrides(set),
+        None if with_ is None else os.fspath(with_),
     )
+    return [RobustnessRow.of(r) for r in rows]
 
 
 def margins(
     suite: Optional[PathLike] = None,
     controllers: Optional[Iterable[ControllerLike]] = None,
     set: Overrides = None,
-) -> list:
+) -> List[Margin]:
     """The stability margins (``margins --json``) of every learning controller named (None: every
     built-in that learns) on the suite: the interval of its rate where it beats ``ct``."""
-    return json.loads(
-        _native.margins(
-            None if suite is None else os.fspath(suite),
-            _controllers(controllers),
-            _overrides(set),
-        )
-    )
+    rows = _native.margins(None if suite is None else os.fspath(suite), _controllers(controllers), _overrides(set))
+    return [Margin.of(r) for r in rows]
 
 
 def tune(
@@ -224,29 +226,28 @@ def tune(
     set: Overrides = None,
     objective: str = "worst",
     min_margin: float = 2.0,
-) -> list:
+) -> List[Choice]:
     """Robust tuning (``tune --json``): one rate per learning controller named (None: every
     built-in that learns) for the whole suite, from its margins scan. ``objective`` is what the
     choice minimises over the suite (``"worst"`` or ``"median"`` late-error ratio to ct, or the
     worst ``"regret"``); every chosen rate keeps ``min_margin`` to the stability edge in every
     scenario where one can."""
-    return json.loads(
-        _native.tune(
-            None if suite is None else os.fspath(suite),
-            _controllers(controllers),
-            _overrides(set),
-            objective,
-            float(min_margin),
-        )
+    rows = _native.tune(
+        None if suite is None else os.fspath(suite),
+        _controllers(controllers),
+        _overrides(set),
+        objective,
+        float(min_margin),
     )
+    return [Choice.of(r) for r in rows]
 
 
-def sweep(file: PathLike, controllers: Optional[Iterable[ControllerLike]] = None) -> dict:
+def sweep(file: PathLike, controllers: Optional[Iterable[ControllerLike]] = None) -> SweepOutput:
     """Every case of a sweep file (``sweep --json``: ``name``, ``fingerprint``, ``axes`` and
     ``results``, each a case with its axis values and its summary). The file's ``schemes`` may
     name the Python controllers given in ``controllers`` beside the built-ins, and its axes may
     set their ``params`` (``controller.NAME.KEY``)."""
-    return json.loads(_native.sweep(os.fspath(file), _controllers(controllers)))
+    return SweepOutput.of(_native.sweep(os.fspath(file), _controllers(controllers)))
 
 
 def builtin_controllers() -> list:

@@ -125,7 +125,7 @@ class ArmEnv(gymnasium.Env):
         _no_options(options)
         obs = self._sim.reset([_draw(self.np_random)])
         self._t, self._running = 0.0, True
-        info = {"t": 0.0}
+        info: dict = {"t": 0.0}
         if self._sim.randomized:
             info["randomize"] = self._sim.draws(0)
         return obs[0].copy(), info
@@ -209,9 +209,10 @@ class ArmVectorEnv(VectorEnv):
         self._ready = False
 
     def _arm_rng(self, i: int) -> np.random.Generator:
-        if self._rngs[i] is None:
-            self._rngs[i] = _generator(None)
-        return self._rngs[i]
+        rng = self._rngs[i]
+        if rng is None:
+            rng = self._rngs[i] = _generator(None)
+        return rng
 
     def _episode_seeds(self, mask: np.ndarray) -> list:
         """A new episode's seed for each arm ``mask`` selects (0 for the others)."""
@@ -224,7 +225,7 @@ class ArmVectorEnv(VectorEnv):
             return [None] * n
         if isinstance(seed, numbers.Integral) and not isinstance(seed, bool):
             return [int(seed) + i for i in range(n)]
-        seeds = list(seed)
+        seeds = list(seed)  # type: ignore[arg-type]
         if len(seeds) != n:
             raise ValueError(f"seed: expected an int, None or a list of {n} seeds, got a list of {len(seeds)}")
         return seeds

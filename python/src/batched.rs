@@ -69,8 +69,8 @@ fn py_controller<'a, const N: usize>(arm: &'a mut BatchArm<'_, N>) -> &'a mut Py
 /// A model's arm of N links.
 fn arm_of<const N: usize>(c: &PyController, py: Python<'_>) -> Arm<N> {
     let any: Box<dyn std::any::Any> = match &c.model.bind(py).get().arm {
-        ByLinks::Two(a) => Box::new(a.clone()),
-        ByLinks::Three(a) => Box::new(a.clone()),
+        ByLinks::Two(a) => Box::new(*a),
+        ByLinks::Three(a) => Box::new(*a),
     };
     *any.downcast::<Arm<N>>()
         .expect("the model of the run's arm")

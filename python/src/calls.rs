@@ -85,10 +85,15 @@ impl Run {
     }
 }
 
-/// A JSON text as Python values (through the standard `json` module, so that the dicts are
-/// exactly what `--json` prints).
-pub(crate) fn from_json<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    py.import("json")?.call_method1("loads", (text,))
+/// A result of the library as Python values (dicts, lists, numbers; NaN as None, as in the
+/// command line's `--json`), made from its serde form without a text in between. The
+/// pure-Python API wraps them in its typed records (`armlab._results`).
+pub(crate) fn to_python<'py, T: serde::Serialize>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
+    pythonize::pythonize(py, value)
+        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
 }
 
 impl Run {
@@ -119,7 +124,11 @@ impl Run {
         }
         let summary = match &rec.summary {
             Some(s) => {
-                from_json(py, &serde_json::to_string(s).expect("a summary serialises"))?.unbind()
+                let d = to_python(py, s)?;
+                py.import("armlab._results")?
+                    .getattr("Summary")?
+                    .call_method1("of", (d,))?
+                    .unbind()
             }
             None => py.None(),
         };
@@ -276,14 +285,14 @@ fn run_n<const N: usize>(
 }
 
 /// Every controller of `controllers` (None: every built-in) on `scenario`, in parallel: the
-/// rows of `compare --json`, as a JSON text.
+/// rows of `compare --json`.
 #[pyfunction]
 #[pyo3(signature = (scenario, controllers=None))]
-pub fn compare(
-    py: Python<'_>,
+pub fn compare<'py>(
+    py: Python<'py>,
     scenario: &Scenario,
     controllers: Option<&Bound<'_, PyList>>,
-) -> PyResult<String> {
+) -> PyResult<Bound<'py, PyAny>> {
     let shared = Arc::new(Shared::default());
     let (reg, specs) = registry_for(controllers, &shared)?;
     reg.check(&scenario.sc, &scenario.file_name(), &specs)
@@ -296,7 +305,7 @@ pub fn compare(
         shared.stop(),
         || experiment::summaries_with::<N, _, _>(&cases, par, |_| Ok(()))
     ))?;
-    Ok(armlab::output::json::pretty(&finish(py, &shared, r)?))
+    to_python(py, &finish(py, &shared, r)?)
 }
 
 /// A suite folder: `suite`, or the embedded `scenarios/robustness` when it is None.
@@ -314,17 +323,17 @@ fn suite_dir(py: Python<'_>, suite: Option<PathBuf>) -> PyResult<PathBuf> {
     }
 }
 
-/// The robustness matrix of a suite (`robustness --json`), as a JSON text; `overrides` apply
+/// The robustness matrix of a suite (`robustness --json`); `overrides` apply
 /// to every scenario (a `with_` file's settings first, then `--set` strings).
 #[pyfunction]
 #[pyo3(signature = (suite=None, controllers=None, overrides=Vec::new(), with_=None))]
-pub fn robustness(
-    py: Python<'_>,
+pub fn robustness<'py>(
+    py: Python<'py>,
     suite: Option<PathBuf>,
     controllers: Option<&Bound<'_, PyList>>,
     overrides: Vec<String>,
     with_: Option<PathBuf>,
-) -> PyResult<String> {
+) -> PyResult<Bound<'py, PyAny>> {
     let shared = Arc::new(Shared::default());
     let (reg, specs) = registry_for(controllers, &shared)?;
     let dir = suite_dir(py, suite)?;
@@ -339,7 +348,7 @@ pub fn robustness(
     let r = interruptible(py, "armlab.robustness", shared.stop(), || {
         experiment::robustness::robustness(&scenarios, &specs, par)
     })?;
-    Ok(armlab::output::json::pretty(&finish(py, &shared, r)?))
+    to_python(py, &finish(py, &shared, r)?)
 }
 
 /// The margins scan of a suite for every learning controller of `controllers` (None: every
@@ -370,33 +379,33 @@ fn scan_margins(
 }
 
 /// The stability margins of every learning controller of `controllers` (None: every built-in
-/// that learns) on a suite: the rows of `margins --json`, as a JSON text.
+/// that learns) on a suite: the rows of `margins --json`.
 #[pyfunction]
 #[pyo3(signature = (suite=None, controllers=None, overrides=Vec::new()))]
-pub fn margins(
-    py: Python<'_>,
+pub fn margins<'py>(
+    py: Python<'py>,
     suite: Option<PathBuf>,
     controllers: Option<&Bound<'_, PyList>>,
     overrides: Vec<String>,
-) -> PyResult<String> {
+) -> PyResult<Bound<'py, PyAny>> {
     let (m, _) = scan_margins(py, "armlab.margins", suite, controllers, overrides)?;
-    Ok(armlab::output::json::pretty(&m))
+    to_python(py, &m)
 }
 
 /// Robust tuning of every learning controller of `controllers` (None: every built-in that
-/// learns) on a suite, from its margins scan: the rows of `tune --json`, as a JSON text.
+/// learns) on a suite, from its margins scan: the rows of `tune --json`.
 /// `objective` is `worst`, `median` or `regret`; every chosen rate keeps `min_margin` to the
 /// stability edge in every scenario where one can.
 #[pyfunction]
 #[pyo3(signature = (suite=None, controllers=None, overrides=Vec::new(), objective="worst", min_margin=2.0))]
-pub fn tune(
-    py: Python<'_>,
+pub fn tune<'py>(
+    py: Python<'py>,
     suite: Option<PathBuf>,
     controllers: Option<&Bound<'_, PyList>>,
     overrides: Vec<String>,
     objective: &str,
     min_margin: f64,
-) -> PyResult<String> {
+) -> PyResult<Bound<'py, PyAny>> {
     let objective: Objective = objective
         .parse()
         .map_err(|e| PyValueError::new_err(format!("objective: {e}")))?;
@@ -404,23 +413,22 @@ pub fn tune(
         .map_err(|e| PyValueError::new_err(format!("min_margin: {e}")))?;
     let (m, grids) = scan_margins(py, "armlab.tune", suite, controllers, overrides)?;
     let choices = experiment::tune::tune(&m, &grids, objective, min_margin);
-    Ok(armlab::output::json::pretty(&choices))
+    to_python(py, &choices)
 }
 
-/// Every case of a sweep file (`sweep --json`: its name, fingerprint, axes and results), as a
-/// JSON text. The file's `schemes` may name the Python controllers among `controllers` beside
+/// Every case of a sweep file (`sweep --json`: its name, fingerprint, axes and results). The file's `schemes` may name the Python controllers among `controllers` beside
 /// the built-ins, and its axes may set their tables (`controller.NAME.KEY`) or their rate.
 #[pyfunction]
 #[pyo3(signature = (file, controllers=None))]
-pub fn sweep(
-    py: Python<'_>,
+pub fn sweep<'py>(
+    py: Python<'py>,
     file: PathBuf,
     controllers: Option<&Bound<'_, PyList>>,
-) -> PyResult<String> {
+) -> PyResult<Bound<'py, PyAny>> {
     let shared = Arc::new(Shared::default());
     let (reg, _) = registry_for(controllers, &shared)?;
     let sw = experiment::sweep::Sweep::load(&file, &reg).map_err(|e| py_err(py, e))?;
     let par = shared.parallel();
     let r = interruptible(py, "armlab.sweep", shared.stop(), || sw.run(0, 1, par))?;
-    Ok(armlab::output::json::pretty(&finish(py, &shared, r)?))
+    to_python(py, &finish(py, &shared, r)?)
 }

@@ -18,7 +18,8 @@
 //! observation of a truncated episode (no instant is sensed past the end) is the true state
 //! with the desired state at the end time.
 
-use crate::model::{ByLinks, MAX_LINKS, by_links, on_links};
+use crate::model::MAX_LINKS;
+use crate::spaces::action_scale_nm;
 use armlab::arm::VecN;
 use armlab::control::{Command, Controller, ControllerId, Sensed};
 use armlab::plant::{ArmId, PlantView, RapierBatch};
@@ -26,12 +27,9 @@ use armlab::scenario::Scenario as Sc;
 use armlab::sim::{End, Poll, Runner};
 use armlab::trajectory::{Desired, Trajectory};
 use numpy::ndarray::{Array1, Array2};
-use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods,
-};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyList;
 
 /// Most arms a vector environment holds: each is a rapier multibody and its runner, some tens
 /// of kB, so 65 536 arms are a few GB.
@@ -43,41 +41,6 @@ pub const MAX_THREADS: usize = 1024;
 /// Length of an observation of an arm of N links: q, q̇, X_d, Ẋ_d, Ẍ_d.
 pub const fn obs_len(n: usize) -> usize {
     5 * n
-}
-
-/// How many times its static gravity torque a joint without an actuator limit may give, for
-/// the action's range ([`action_scale_nm`]).
-pub const GRAVITY_HEADROOM: f64 = 10.0;
-
-/// The torque an action of 1 gives at each joint, in N·m: the scenario's actuator limit, or,
-/// where it sets none, [`GRAVITY_HEADROOM`] times the largest static gravity torque of the true
-/// arm at that joint (every link beyond it stretched out horizontally, payloads left out). On
-/// the paper's arm that is 549 and 235 N·m, above the 256 N·m the paper's computed torque
-/// commands in its start transient, so that a tracking controller fits the range, while a
-/// random action is still a bounded push.
-pub fn action_scale_nm<const N: usize>(sc: &Sc) -> VecN<N> {
-    let limits = sc.torque_limits::<N>();
-    let arm = sc.true_arm::<N>();
-    let g = sc.arm.gravity_mps2.abs();
-    VecN::from_fn(|i, _| {
-        if limits[i].is_finite() {
-            return limits[i];
-        }
-        // Each mass beyond joint i at its distance along the stretched arm.
-        let mut reach = 0.0;
-        let mut torque = 0.0;
-        for link in arm.links.iter().skip(i) {
-            let [x, y] = link.com_m;
-            torque += link.mass_kg * (reach + x.hypot(y));
-            reach += link.length_m;
-        }
-        let held = GRAVITY_HEADROOM * g * torque;
-        if held > 0.0 {
-            held
-        } else {
-            GRAVITY_HEADROOM * g
-        }
-    })
 }
 
 /// The controller the runner is lent for the events of an instant: the action comes from
@@ -145,7 +108,7 @@ struct Episode<const N: usize> {
 }
 
 /// Arms in one rapier world, each its own episode.
-struct World<const N: usize> {
+pub(crate) struct World<const N: usize> {
     batch: RapierBatch<N>,
     arms: Vec<Option<Episode<N>>>,
     /// This step's results of each arm, written in place.
@@ -301,18 +264,18 @@ impl<const N: usize> Episode<N> {
 
 /// The arrays one step writes, made once: observations (n, 5N), rewards, the two flags, the
 /// instant's time and ‖E‖ (NaN for an arm not stepped), and whether each arm was stepped.
-struct Buffers {
-    obs: Py<PyArray2<f64>>,
-    reward: Py<PyArray1<f64>>,
-    terminated: Py<PyArray1<bool>>,
-    truncated: Py<PyArray1<bool>>,
-    t: Py<PyArray1<f64>>,
-    e_norm: Py<PyArray1<f64>>,
-    stepped: Py<PyArray1<bool>>,
+pub(crate) struct Buffers {
+    pub(crate) obs: Py<PyArray2<f64>>,
+    pub(crate) reward: Py<PyArray1<f64>>,
+    pub(crate) terminated: Py<PyArray1<bool>>,
+    pub(crate) truncated: Py<PyArray1<bool>>,
+    pub(crate) t: Py<PyArray1<f64>>,
+    pub(crate) e_norm: Py<PyArray1<f64>>,
+    pub(crate) stepped: Py<PyArray1<bool>>,
 }
 
 impl Buffers {
-    fn new(py: Python<'_>, n: usize, len: usize) -> Self {
+    pub(crate) fn new(py: Python<'_>, n: usize, len: usize) -> Self {
         Self {
             obs: Array2::<f64>::zeros((n, len)).into_pyarray(py).unbind(),
             reward: Array1::<f64>::zeros(n).into_pyarray(py).unbind(),
@@ -326,13 +289,13 @@ impl Buffers {
 }
 
 /// Many arms of N links, each its own episode, in one rapier world per thread.
-struct Many<const N: usize> {
-    sc: Sc,
-    worlds: Vec<World<N>>,
+pub(crate) struct Many<const N: usize> {
+    pub(crate) sc: Sc,
+    pub(crate) worlds: Vec<World<N>>,
     /// Arm i is `worlds[w].arms[j]` for `(w, j) = at[i]`.
-    at: Vec<(usize, usize)>,
+    pub(crate) at: Vec<(usize, usize)>,
     /// τ of an action of 1, per joint.
-    scale: VecN<N>,
+    pub(crate) scale: VecN<N>,
     /// Each world's torques and restarts for this step, made once.
     taus: Vec<Vec<VecN<N>>>,
     restarts: Vec<Vec<Option<Sc>>>,
@@ -340,7 +303,7 @@ struct Many<const N: usize> {
 
 impl<const N: usize> Many<N> {
     /// `num_envs` arms of `sc` over `lanes` worlds.
-    fn new(sc: &Sc, num_envs: usize, lanes: usize) -> Self {
+    pub(crate) fn new(sc: &Sc, num_envs: usize, lanes: usize) -> Self {
         let mut worlds: Vec<World<N>> = (0..lanes)
             .map(|_| World {
                 batch: RapierBatch::new(sc.world_key()),
@@ -372,7 +335,7 @@ impl<const N: usize> Many<N> {
         }
     }
 
-    fn ready(&self) -> bool {
+    pub(crate) fn ready(&self) -> bool {
         self.worlds
             .iter()
             .all(|w| w.arms.iter().all(Option::is_some))
@@ -380,7 +343,7 @@ impl<const N: usize> Many<N> {
 
     /// Start the episodes of the arms `mask` selects (every arm without one), arm i seeded with
     /// `seeds[i]`; the observations are written into `buf.obs`.
-    fn reset(
+    pub(crate) fn reset(
         &mut self,
         py: Python<'_>,
         buf: &Buffers,
@@ -411,7 +374,7 @@ impl<const N: usize> Many<N> {
     }
 
     /// The scenario of an episode seeded with `seed`, with its `[randomize]` draws.
-    fn seeded(&self, py: Python<'_>, seed: u64) -> PyResult<Sc> {
+    pub(crate) fn seeded(&self, py: Python<'_>, seed: u64) -> PyResult<Sc> {
         let mut sc = self.sc.clone();
         sc.seed = seed;
         let drawn = sc.drawn().map_err(|e| crate::errors::py_err(py, e))?;
@@ -422,7 +385,7 @@ impl<const N: usize> Many<N> {
     /// [−1, 1] (clipped there); then the arms `restart` selects start new episodes, arm i
     /// seeded with `seeds[i]` (its action is not used). The results are written into `buf`;
     /// the reasons of the arms that diverged are returned.
-    fn step(
+    pub(crate) fn step(
         &mut self,
         py: Python<'_>,
         buf: &Buffers,
@@ -483,7 +446,7 @@ impl<const N: usize> Many<N> {
     }
 
     /// Copy this step's results into the buffers; the reasons of the arms that diverged.
-    fn write(&self, py: Python<'_>, buf: &Buffers) -> PyResult<Vec<(usize, String)>> {
+    pub(crate) fn write(&self, py: Python<'_>, buf: &Buffers) -> PyResult<Vec<(usize, String)>> {
         let mut diverged = Vec::new();
         let (obs, rew, term, trunc, t, e, stepped) = (
             buf.obs.bind(py),
@@ -535,7 +498,11 @@ impl<const N: usize> Many<N> {
     }
 
     /// Arm `i`'s episode's `[randomize]` draws, as a dict.
-    fn draws<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    pub(crate) fn draws<'py>(
+        &self,
+        py: Python<'py>,
+        i: usize,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
         let d = pyo3::types::PyDict::new(py);
         let Some(&(w, j)) = self.at.get(i) else {
             return Err(PyValueError::new_err(format!("arm {i}: no such arm")));
@@ -548,7 +515,11 @@ impl<const N: usize> Many<N> {
         Ok(d)
     }
 
-    fn true_q<'py>(&mut self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    pub(crate) fn true_q<'py>(
+        &mut self,
+        py: Python<'py>,
+        i: usize,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let Some(&(w, j)) = self.at.get(i) else {
             return Err(PyValueError::new_err(format!("arm {i}: no such arm")));
         };
@@ -559,226 +530,4 @@ impl<const N: usize> Many<N> {
             ))),
         }
     }
-}
-
-/// A [`Many`] of one of the supported numbers of links.
-type AnyMany = ByLinks<Many<2>, Many<3>>;
-
-/// A bool array argument of `n` flags, or none.
-fn flags(v: Option<PyReadonlyArray1<'_, bool>>) -> PyResult<Option<Vec<bool>>> {
-    Ok(v.map(|a| a.as_array().iter().copied().collect()))
-}
-
-/// Arms of a scenario, each its own episode, in one rapier world per thread: what both of
-/// `armlab.gym`'s environments step (`ArmEnv` is one arm in one world).
-#[pyclass(module = "armlab._native")]
-pub struct VecEnv {
-    inner: AnyMany,
-    buf: Buffers,
-}
-
-#[pymethods]
-impl VecEnv {
-    /// `num_envs` arms of `scenario`, spread over `threads` rapier worlds stepped in parallel
-    /// (0: one per core, at most one per arm).
-    #[new]
-    #[pyo3(signature = (scenario, num_envs, threads=0))]
-    fn new(
-        py: Python<'_>,
-        scenario: &crate::Scenario,
-        num_envs: usize,
-        threads: usize,
-    ) -> PyResult<Self> {
-        if !(1..=MAX_ENVS).contains(&num_envs) {
-            return Err(PyValueError::new_err(format!(
-                "num_envs: expected 1 to {MAX_ENVS} arms, got {num_envs}"
-            )));
-        }
-        if threads > MAX_THREADS {
-            return Err(PyValueError::new_err(format!(
-                "threads: expected 0 (one world per core) to {MAX_THREADS}, got {threads}"
-            )));
-        }
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let lanes = if threads == 0 { cores } else { threads }.min(num_envs);
-        let sc = &scenario.sc;
-        Ok(Self {
-            inner: armlab::with_links!(sc.links(), |N| by_links!(Many::<N>::new(
-                sc, num_envs, lanes
-            ))),
-            buf: Buffers::new(py, num_envs, obs_len(sc.links())),
-        })
-    }
-
-    /// The number of arms.
-    #[getter]
-    fn num_envs(&self) -> usize {
-        on_links!(&self.inner, |m| m.at.len())
-    }
-
-    /// The number of rapier worlds (threads) the arms are spread over.
-    #[getter]
-    fn worlds(&self) -> usize {
-        on_links!(&self.inner, |m| m.worlds.len())
-    }
-
-    /// The torque of an action of 1 at each joint, in N·m (`action_scale_nm`).
-    #[getter]
-    fn action_scale_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        on_links!(&self.inner, |m| crate::model::vec(py, &m.scale))
-    }
-
-    /// Start the episodes of the arms `mask` selects (every arm when it is None), arm i seeded
-    /// with `seeds[i]`: the observations of every arm, (num_envs, 5N) (the buffer itself).
-    #[pyo3(signature = (seeds, mask=None))]
-    fn reset<'py>(
-        &mut self,
-        py: Python<'py>,
-        seeds: Vec<u64>,
-        mask: Option<PyReadonlyArray1<'py, bool>>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let mask = flags(mask)?;
-        let buf = &self.buf;
-        on_links!(&mut self.inner, |m| m.reset(
-            py,
-            buf,
-            &seeds,
-            mask.as_deref()
-        ))?;
-        Ok(self.buf.obs.bind(py).clone())
-    }
-
-    /// One control period for every arm whose episode is running, under `actions` (n, N),
-    /// each in [−1, 1] of its joint's range (clipped there); the arms `reset` selects are not
-    /// stepped but start new episodes after the others' steps, arm i seeded with `seeds[i]`
-    /// (next-step autoreset). The buffers (obs (n, 5N), rewards (n,), terminated (n,),
-    /// truncated (n,), t (n,), e_norm (n,), stepped (n,)) and the list of (arm, why) of the arms
-    /// that diverged. An arm not stepped has its observation (a new episode's, if it restarted),
-    /// reward 0, neither flag, e_norm NaN.
-    #[pyo3(signature = (actions, reset=None, seeds=None))]
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        actions: &Bound<'py, PyAny>,
-        reset: Option<PyReadonlyArray1<'py, bool>>,
-        seeds: Option<Vec<u64>>,
-    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let reset = flags(reset)?;
-        let restart = match (&reset, &seeds) {
-            (Some(m), Some(s)) => Some((m.as_slice(), s.as_slice())),
-            (None, None) => None,
-            _ => {
-                return Err(PyValueError::new_err(
-                    "reset and seeds: give both or neither",
-                ));
-            }
-        };
-        let buf = &self.buf;
-        let diverged = on_links!(&mut self.inner, |m| m.step(py, buf, actions, restart))?;
-        let b = &self.buf;
-        let diverged = PyList::new(py, diverged)?;
-        pyo3::types::PyTuple::new(
-            py,
-            [
-                b.obs.bind(py).clone().into_any(),
-                b.reward.bind(py).clone().into_any(),
-                b.terminated.bind(py).clone().into_any(),
-                b.truncated.bind(py).clone().into_any(),
-                b.t.bind(py).clone().into_any(),
-                b.e_norm.bind(py).clone().into_any(),
-                b.stepped.bind(py).clone().into_any(),
-                diverged.into_any(),
-            ],
-        )
-    }
-
-    /// Joint angles of arm `i`'s true plant now, in rad (for drawing).
-    fn true_q<'py>(&mut self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        on_links!(&mut self.inner, |m| m.true_q(py, i))
-    }
-
-    /// Arm `i`'s episode's `[randomize]` draws (key → value; empty without `[randomize]`).
-    fn draws<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        on_links!(&self.inner, |m| m.draws(py, i))
-    }
-
-    /// True when the scenario has a `[randomize]` table.
-    #[getter]
-    fn randomized(&self) -> bool {
-        on_links!(&self.inner, |m| !m.sc.randomize.is_empty())
-    }
-}
-
-/// Most control instants whose desired states [`observation_bounds`] samples; past it the
-/// desired part of the observation is left unbounded.
-pub const MAX_BOUND_SAMPLES: usize = 1_000_000;
-
-/// How many standard deviations of sensor noise the bounds of the sensed joints allow for: a
-/// Gaussian draw past 10σ has a probability of about 1e-23.
-const NOISE_SIGMAS: f64 = 10.0;
-
-/// Bounds that every observation of an episode of `scenario` lies within but that of the step
-/// where it diverged: (low, high), 5N values each; those that a `[randomize]` of the start
-/// pose, the noise or the path moves are left open. The joint rate stays within the divergence
-/// bound (100 rad/s) until the run diverges, so q̇ lies within ±100 rad/s and q within q₀ ± 100
-/// rad/s × the duration, each widened by 10σ of its sensor noise; the desired state is observed
-/// only at control instants, whose values are taken as they are (exact, for up to
-/// [`MAX_BOUND_SAMPLES`] instants; unbounded past that).
-#[pyfunction]
-pub fn observation_bounds<'py>(
-    py: Python<'py>,
-    scenario: &crate::Scenario,
-) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-    let sc = &scenario.sc;
-    let (lo, hi) = armlab::with_links!(sc.links(), |N| bounds::<N>(sc));
-    (PyArray1::from_vec(py, lo), PyArray1::from_vec(py, hi))
-}
-
-/// [`observation_bounds`] for an arm of N links.
-fn bounds<const N: usize>(sc: &Sc) -> (Vec<f64>, Vec<f64>) {
-    use armlab::sim::bounds::MAX_JOINT_RATE_RADPS as RATE;
-    let (mut lo, mut hi) = (
-        vec![f64::NEG_INFINITY; obs_len(N)],
-        vec![f64::INFINITY; obs_len(N)],
-    );
-    // What `[randomize]` draws per episode is not known here: the bounds it moves stay open.
-    let drawn = |prefixes: &[&str]| {
-        sc.randomized_keys()
-            .any(|k| prefixes.iter().any(|p| k.starts_with(p)))
-    };
-    let q0 = sc.q0::<N>();
-    let q_margin = RATE * sc.timing.duration_s + NOISE_SIGMAS * sc.io.q_noise_rad;
-    let qd_margin = RATE + NOISE_SIGMAS * sc.io.qd_noise_radps;
-    for i in 0..N {
-        if !drawn(&["arm.q0_rad", "io.q_noise_rad"]) {
-            (lo[i], hi[i]) = (q0[i] - q_margin, q0[i] + q_margin);
-        }
-        if !drawn(&["io.qd_noise_radps"]) {
-            (lo[N + i], hi[N + i]) = (-qd_margin, qd_margin);
-        }
-    }
-    let t = &sc.timing;
-    let k = (t.duration_s / t.control_period_s).round() as usize;
-    if k <= MAX_BOUND_SAMPLES && !drawn(&["trajectory", "arm.q0_rad"]) {
-        let traj = sc.trajectory::<N>();
-        let (mut dlo, mut dhi) = (
-            [f64::INFINITY; 3 * MAX_LINKS],
-            [f64::NEG_INFINITY; 3 * MAX_LINKS],
-        );
-        for step in 0..=k {
-            let d = traj.sample(step as f64 * t.control_period_s);
-            for (p, v) in [d.x, d.xd, d.xdd].iter().enumerate() {
-                for i in 0..N {
-                    dlo[p * N + i] = dlo[p * N + i].min(v[i]);
-                    dhi[p * N + i] = dhi[p * N + i].max(v[i]);
-                }
-            }
-        }
-        for i in 0..3 * N {
-            if dlo[i].is_finite() && dhi[i].is_finite() {
-                (lo[2 * N + i], hi[2 * N + i]) = (dlo[i], dhi[i]);
-            }
-        }
-    }
-    (lo, hi)
 }

@@ -15,6 +15,9 @@ mod convert;
 mod env;
 mod errors;
 mod model;
+mod obs;
+mod spaces;
+mod vector;
 mod work;
 
 use armlab::registry::Registry;
@@ -241,8 +244,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::Obs>()?;
     m.add_class::<batched::BatchObs>()?;
     m.add_class::<batched::BatchModel>()?;
-    m.add_class::<env::VecEnv>()?;
-    m.add_function(wrap_pyfunction!(env::observation_bounds, m)?)?;
+    m.add_class::<vector::VecEnv>()?;
+    m.add_function(wrap_pyfunction!(spaces::observation_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_files, m)?)?;
     m.add_function(wrap_pyfunction!(_scenario_from_toml, m)?)?;

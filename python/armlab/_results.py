@@ -1,0 +1,151 @@
+"""armlab's results as typed records: each a ``dict`` (so ``dict(r)``, ``r["key"]``,
+``json.dumps`` and comparisons work as they did) whose keys are also attributes
+(``r.rms_error_late_m``). The keys and units are those of the command line's ``--json``."""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Dict, List, Optional, Tuple, Type, TypeVar
+
+R = TypeVar("R", bound="Record")
+
+
+class Record(dict):
+    """A result: a dict whose keys are also read as attributes."""
+
+    __slots__ = ()
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(f"{type(self).__name__} has no field {name!r}") from None
+
+    def __dir__(self) -> List[str]:
+        return sorted(set(super().__dir__()) | set(self.keys()))
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({dict.__repr__(self)})"
+
+    #: How the values of some keys are wrapped: key → record class (a list of them for a list).
+    _nested: Dict[str, Callable[[Any], Any]] = {}
+
+    @classmethod
+    def of(cls: Type[R], data: Any) -> R:
+        """``data`` (the library's result as plain values) as this record, nested records too."""
+        out = cls(data)
+        for key, wrap in cls._nested.items():
+            if key in out and out[key] is not None:
+                dict.__setitem__(out, key, wrap(out[key]))
+        return out
+
+
+def _list_of(cls: Type[Record]) -> Callable[[Any], list]:
+    return lambda items: [cls.of(x) for x in items]
+
+
+class Summary(Record):
+    """One run's summary (``compare --json``'s rows). NaN is None."""
+
+    __slots__ = ()
+    scenario: str
+    scheme: str
+    rms_error_m: Optional[float]
+    rms_error_late_m: Optional[float]
+    max_error_m: Optional[float]
+    final_error_m: Optional[float]
+    converge_time_s: Optional[float]
+    rms_v: Optional[float]
+    rms_phi: Optional[float]
+    peak_torque_nm: Optional[float]
+    diverged: bool
+    steps: int
+    wall_s: Optional[float]
+    steps_per_s: Optional[float]
+
+
+class RobustnessRow(Record):
+    """One effect of the robustness matrix: its name and every controller's summary on it."""
+
+    __slots__ = ()
+    effect: str
+    runs: List[Summary]
+    _nested = {"runs": _list_of(Summary)}
+
+
+class Probe(Record):
+    """One run of a margins scan."""
+
+    __slots__ = ()
+    eta: float
+    rms_error_late_m: Optional[float]
+    diverged: bool
+    works: bool
+
+
+class Margin(Record):
+    """One controller on one scenario of a margins scan (``margins --json``'s rows)."""
+
+    __slots__ = ()
+    scheme: str
+    scenario: str
+    eta_own: float
+    ct_rms_error_late_m: Optional[float]
+    eta_low: Optional[float]
+    eta_high: Optional[float]
+    eta_best: Optional[float]
+    rms_error_late_best_m: Optional[float]
+    margin: Optional[float]
+    rms_error_late_own_m: Optional[float]
+    regret: Optional[float]
+    converges_anywhere: bool
+    intervals: List[Tuple[float, float]]
+    open_above: bool
+    probes: List[Probe]
+    _nested = {"probes": _list_of(Probe)}
+
+
+class Choice(Record):
+    """One controller's tuned rate (``tune --json``'s rows); ``grid_best`` only when the base's
+    rate is kept."""
+
+    __slots__ = ()
+    scheme: str
+    eta: float
+    by: str
+    objective: Optional[float]
+    min_margin: float
+    tightest: str
+    feasible: bool
+    kept_base: bool
+    excluded: List[str]
+
+
+class SweepCase(Record):
+    """A case of a sweep: its index, controller and axis values (as TOML text; read them as
+    ``case["values"]``, since ``values`` is also a dict's method)."""
+
+    __slots__ = ()
+    index: int
+    scheme: str
+
+
+class CaseResult(Record):
+    """A case of a sweep and its summary."""
+
+    __slots__ = ()
+    case: SweepCase
+    summary: Summary
+    _nested = {"case": SweepCase.of, "summary": Summary.of}
+
+
+class SweepOutput(Record):
+    """A sweep's results (``sweep --json``)."""
+
+    __slots__ = ()
+    name: str
+    fingerprint: str
+    shard: Tuple[int, int]
+    total_cases: int
+    axes: List[str]
+    results: List[CaseResult]
+    _nested = {"results": _list_of(CaseResult)}
