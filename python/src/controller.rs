@@ -22,13 +22,13 @@
 
 use crate::convert::{table_to_py, to_table, type_name};
 use crate::errors::controller_error;
-use crate::model::{MAX_LINKS, Model, on_links, vec, vec_arg};
-use armlab::arm::{Arm, VecN};
+use crate::model::{Model, vec_arg};
+pub use crate::obs::Obs;
+use armlab::arm::VecN;
 use armlab::control::{Command, Controller, Sensed};
 use armlab::registry::{BuildAnyLinks, Built, ControllerSpec, RateSpec, TableSpec};
 use armlab::scenario::Scenario;
 use armlab::trajectory::Desired;
-use numpy::PyArray1;
 use pyo3::exceptions::{PyAttributeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -43,11 +43,17 @@ pub struct Shared {
     error: Mutex<Option<PyErr>>,
     stop: AtomicBool,
     ran: Mutex<Option<Py<PyAny>>>,
+    arms: std::sync::atomic::AtomicU64,
 }
 
 impl Shared {
+    /// A number for the next run's controller, unique in the call.
+    fn next_arm(&self) -> u64 {
+        self.arms.fetch_add(1, Ordering::Relaxed)
+    }
+
     /// Keep `e` if it is the first error, and stop every run.
-    fn fail(&self, e: PyErr) {
+    pub(crate) fn fail(&self, e: PyErr) {
         let mut slot = self.error.lock().unwrap_or_else(|p| p.into_inner());
         slot.get_or_insert(e);
         self.stop.store(true, Ordering::Relaxed);
@@ -77,140 +83,17 @@ impl Shared {
     }
 }
 
-/// An N-vector in a fixed array of [`MAX_LINKS`].
-fn fixed<const N: usize>(v: &VecN<N>) -> [f64; MAX_LINKS] {
-    let mut a = [0.0; MAX_LINKS];
-    a[..N].copy_from_slice(v.as_slice());
-    a
-}
-
-/// Ẋ = J(q) q̇ on `arm`.
-fn task_rate<const N: usize>(arm: &Arm<N>, q: &[f64], qd: &[f64]) -> VecN<N> {
-    arm.jacobian(&VecN::from_column_slice(q)) * VecN::<N>::from_column_slice(qd)
-}
-
-/// What armlab hands a Python controller at each control instant.
-#[pyclass(module = "armlab._native", frozen)]
-pub struct Obs {
-    n: usize,
-    t_s: f64,
-    q: [f64; MAX_LINKS],
-    qd: [f64; MAX_LINKS],
-    x_des: [f64; MAX_LINKS],
-    xd_des: [f64; MAX_LINKS],
-    xdd_des: [f64; MAX_LINKS],
-    saturated: bool,
-    model: Py<Model>,
-}
-
-impl Obs {
-    /// The observation of an instant of an arm of N links.
-    fn new<const N: usize>(s: &Sensed<N>, d: &Desired<N>, model: Py<Model>) -> Self {
-        Self {
-            n: N,
-            t_s: s.t_s,
-            q: fixed(&s.q),
-            qd: fixed(&s.qd),
-            x_des: fixed(&d.x),
-            xd_des: fixed(&d.xd),
-            xdd_des: fixed(&d.xdd),
-            saturated: s.saturated,
-            model,
-        }
-    }
-
-    /// The first N values of `a` as a NumPy array.
-    fn array<'py>(&self, py: Python<'py>, a: &[f64; MAX_LINKS]) -> Bound<'py, PyAny> {
-        PyArray1::from_slice(py, &a[..self.n]).into_any()
-    }
-}
-
-#[pymethods]
-impl Obs {
-    /// Time, in s.
-    #[getter]
-    fn t(&self) -> f64 {
-        self.t_s
-    }
-
-    /// Sensed joint angles (after noise and delay), in rad, (N,).
-    #[getter]
-    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        self.array(py, &self.q)
-    }
-
-    /// Sensed joint rates, in rad/s, (N,).
-    #[getter]
-    fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        self.array(py, &self.qd)
-    }
-
-    /// Task position X from the sensed joints (the model's kinematics), in m, (N,).
-    #[getter]
-    fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        let q = &self.q[..self.n];
-        on_links!(&self.model.get().arm, |a| vec(
-            py,
-            &a.task_position(&VecN::from_column_slice(q))
-        )
-        .into_any())
-    }
-
-    /// Task rate Ẋ = J q̇ from the sensed joints, in m/s, (N,).
-    #[getter]
-    fn xd<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        let (q, qd) = (&self.q[..self.n], &self.qd[..self.n]);
-        on_links!(&self.model.get().arm, |a| vec(py, &task_rate(a, q, qd))
-            .into_any())
-    }
-
-    /// Desired task position X_d, in m, (N,).
-    #[getter]
-    fn x_des<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        self.array(py, &self.x_des)
-    }
-
-    /// Desired task velocity Ẋ_d, in m/s, (N,).
-    #[getter]
-    fn xd_des<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        self.array(py, &self.xd_des)
-    }
-
-    /// Desired task acceleration Ẍ_d, in m/s², (N,).
-    #[getter]
-    fn xdd_des<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        self.array(py, &self.xdd_des)
-    }
-
-    /// True when the actuators clipped the torque of the last period.
-    #[getter]
-    fn saturated(&self) -> bool {
-        self.saturated
-    }
-
-    /// The controller's nominal (wrong) model.
-    #[getter]
-    fn model(&self, py: Python<'_>) -> Py<Model> {
-        self.model.clone_ref(py)
-    }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "Obs(t={}, q={:?}, qd={:?})",
-            self.t_s,
-            &self.q[..self.n],
-            &self.qd[..self.n]
-        )
-    }
-}
-
 /// A Python controller in the loop, for an arm of any supported number of links.
-struct PyController {
-    obj: Py<PyAny>,
-    name: &'static str,
-    model: Py<Model>,
+pub(crate) struct PyController {
+    pub(crate) obj: Py<PyAny>,
+    pub(crate) name: &'static str,
+    pub(crate) model: Py<Model>,
     shared: std::sync::Arc<Shared>,
-    failure: Option<String>,
+    pub(crate) failure: Option<String>,
+    /// The table in effect on its run's scenario (its `params`), if it has one.
+    pub(crate) params: Option<toml::Table>,
+    /// Its number among the runs of its call (`obs.arm` of a batched call).
+    pub(crate) arm: u64,
 }
 
 impl PyController {
@@ -245,9 +128,9 @@ impl PyController {
 /// Which call of `control()` a message is about: "controller `NAME` at t = T s: control()",
 /// written only when a message is made, never in the loop.
 #[derive(Clone, Copy)]
-struct At<'a> {
-    name: &'a str,
-    t_s: f64,
+pub(crate) struct At<'a> {
+    pub(crate) name: &'a str,
+    pub(crate) t_s: f64,
 }
 
 impl std::fmt::Display for At<'_> {
@@ -274,7 +157,7 @@ impl std::fmt::Display for Returned<'_> {
 
 /// The keys of a dict that `control()` may return: `tau` and what a built-in's command also
 /// carries (the logs' U, F, Φ, v, the damped-inverse flag, and Σ|w| of what it adapts).
-const COMMAND_KEYS: [&str; 7] = ["tau", "u", "f", "phi", "v", "singular", "param_l1"];
+pub(crate) const COMMAND_KEYS: [&str; 7] = ["tau", "u", "f", "phi", "v", "singular", "param_l1"];
 
 /// What `control()` returned as a command: an array is the torque alone; a dict has `tau` and
 /// any of the other [`COMMAND_KEYS`] (missing ones are zero, as for a built-in that has none).
@@ -372,13 +255,17 @@ impl<const N: usize> Controller<N> for PyController {
     fn failure(&mut self) -> Option<String> {
         self.failure.take()
     }
+
+    fn as_any(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
+    }
 }
 
 /// `collections.abc.Mapping`, looked up once.
 static MAPPING: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
 /// Whether `v` is a mapping (a read-only `MappingProxyType`, say) other than a dict.
-fn is_mapping(v: &Bound<'_, PyAny>) -> PyResult<bool> {
+pub(crate) fn is_mapping(v: &Bound<'_, PyAny>) -> PyResult<bool> {
     let py = v.py();
     let m = MAPPING.get_or_try_init(py, || {
         py.import("collections.abc")?
@@ -450,6 +337,8 @@ impl BuildAnyLinks for PyBuild {
                 model,
                 shared: self.shared.clone(),
                 failure: None,
+                params: self.table.as_ref().map(|t| t.effective(sc)),
+                arm: self.shared.next_arm(),
             }) as Built<N>)
         })
     }
@@ -613,6 +502,17 @@ impl PySpec {
         }
         if let Some(u) = phi_unit {
             spec = spec.with_phi_unit(u);
+        }
+        if let Some(cb) = optional(obj, "control_batch", &name)? {
+            if !cb.is_callable() {
+                return Err(badly_defined(py, &name, "control_batch must be a method"));
+            }
+            let name = spec.name();
+            spec = spec.with_batch(crate::batched::PyBatchBuild {
+                source: obj.clone().unbind(),
+                shared: shared.clone(),
+                name,
+            });
         }
         Ok(spec)
     }

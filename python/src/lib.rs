@@ -8,12 +8,16 @@
 //! works on threads of its own, which keep their Python thread states, while Python's main
 //! thread watches for Ctrl-C ([`interruptible`]).
 
+mod batched;
 mod calls;
 mod controller;
 mod convert;
 mod env;
 mod errors;
 mod model;
+mod obs;
+mod spaces;
+mod vector;
 mod work;
 
 use armlab::registry::Registry;
@@ -238,8 +242,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<calls::Run>()?;
     m.add_class::<model::Model>()?;
     m.add_class::<controller::Obs>()?;
-    m.add_class::<env::VecEnv>()?;
-    m.add_function(wrap_pyfunction!(env::observation_bounds, m)?)?;
+    m.add_class::<batched::BatchObs>()?;
+    m.add_class::<batched::BatchModel>()?;
+    m.add_class::<vector::VecEnv>()?;
+    m.add_function(wrap_pyfunction!(spaces::observation_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_files, m)?)?;
     m.add_function(wrap_pyfunction!(_scenario_from_toml, m)?)?;
