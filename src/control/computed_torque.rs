@@ -105,7 +105,14 @@ impl<const N: usize> Controller<N> for CartesianController<N> {
         let (phi, [a, b, c]) = match &mut self.nn {
             Some((scheme, nn)) => {
                 let g = scheme.gradient_factor(&cart, &nn.kp_train);
-                let phi = nn.step(v.as_ref(), g, des, s.saturated);
+                // The loop's own G (K_P, not K'_P, for scheme 4), for the laws that bound the
+                // loop's gain (eq. R3); the others never read it.
+                let g_true = if nn.needs_loop_factor() {
+                    scheme.gradient_factor(&cart, &kp)
+                } else {
+                    g
+                };
+                let phi = nn.step(v.as_ref(), g, g_true, des, s.saturated);
                 (phi, scheme.inject(&phi, &kp))
             }
             None => (VecN::zeros(), [VecN::zeros(); 3]),
@@ -203,6 +210,8 @@ mod tests {
             pause_when_saturated: true,
             train_delay_periods: 0,
             step_scale: 1.0,
+            loop_kd_t: 0.2,
+            period_s: 0.01,
             robust: Default::default(),
             input_scale: None,
         };

@@ -1,6 +1,8 @@
 //! The robust learning laws of the NN schemes' weight update (eq. 24): what each modifies, the
-//! regressor norm of the normalised law (eq. R1) and the discrete-time stability bound (eq. R2).
-//! [`super::compensator::Compensator`] applies them.
+//! regressor norm of the normalised law (eq. R1), the discrete-time stability bound (eq. R2) and
+//! the tight bound on the loop's gain (eq. R3). [`super::compensator::Compensator`] applies them;
+//! the state of the law that follows the loop (its variable step and filters) is in
+//! [`super::step_law`].
 
 use serde::{Deserialize, Serialize};
 
@@ -31,10 +33,12 @@ pub struct RobustLaw {
     pub regressor_mu: f64,
     /// The discrete-time stability bound on the step (Widrow & Stearns 1985 for the LMS bound
     /// 0 < ηλ < 2; the heavy-ball and delayed forms by the root test of eq. (R2) below): η is
-    /// replaced by min(η, s · g*(α, d) / n_s²), with s this safety fraction in (0, 1], n_s² the
-    /// regressor norm of [`RobustLaw::regressor_mu`] (an upper bound on λ_max(ξᵀξ)), d the
-    /// training delay in control periods and g* the largest stable ηλ of the linearised update
-    /// (0: off).
+    /// replaced by min(η, s · g*(α, d) / λ̂), with s this fraction of the bound, λ̂ the tight bound
+    /// of eq. (R3) on the loop's gain λ_max (the true G, the hidden layers' share, the K_D T of
+    /// the loop), d the training delay in control periods and g* the largest stable ηλ of the
+    /// linearised update (0: off). s may exceed 1: λ̂ bounds λ_max from above (a spectral norm
+    /// per layer, the activation's largest slope at every unit, ‖·‖ of a product by the product
+    /// of norms), so the true edge lies at or above s = 1, and the margins measure where.
     #[serde(default)]
     pub stable_step: f64,
     /// σ-modification (Ioannou & Kokotović 1983): leakage toward zero,
@@ -53,6 +57,82 @@ pub struct RobustLaw {
     /// m/s² (0: off).
     #[serde(default)]
     pub dead_zone_mps2: f64,
+    /// The step that follows the loop (issue 31's "Law A"; [`super::step_law`]): μ of
+    /// Δw = η μ_k ξᵀv̂ / (c + λ̂_k) − σ_k w, eq. (A1), with λ̂ the tight bound of eq. (R3); with
+    /// [`RobustLaw::vss`] the ceiling of μ_k, else μ_k = μ (0: off).
+    #[serde(default)]
+    pub tight_mu: f64,
+    /// λ̂ of eq. (A1) as the gain itself, ‖G_true J Jᵀ G_trainᵀ‖₂ (1 + K_D T) with J = ∂Φ/∂w at
+    /// the pass (N backward passes), instead of eq. (R3)'s bound on it: the bound takes the
+    /// activation's largest slope at every hidden unit, and saturated units have almost none, so
+    /// it can overstate the gain 100-fold once the output weights are large.
+    #[serde(default)]
+    pub tight_exact: bool,
+    /// c of eq. (A1), in the units of λ̂, which keeps the step finite where λ̂ vanishes.
+    #[serde(default = "default_tight_c")]
+    pub tight_c: f64,
+    /// The delay-corrected error of eq. (A2): v̂ = v − G_true(Φ(w_k; x_{k−1−d}) − Φ_{k−1−d}) for
+    /// the `train_delay_periods` d, what v would have been had the current weights acted.
+    #[serde(default)]
+    pub augmented_error: bool,
+    /// The same first-order low-pass H(z) on v̂ and on the regressor ξ, in Hz (0: none): the
+    /// swapping lemma keeps the filtered pair a linear regression of the same weights.
+    #[serde(default)]
+    pub filter_hz: f64,
+    /// The variable step of Aboulnasr & Mayyas (eq. A3); absent: μ fixed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vss: Option<VariableStep>,
+    /// Switching σ-modification of Ioannou & Tsakalis (eq. A4); absent: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub switching_sigma: Option<SwitchingSigma>,
+}
+
+fn default_tight_c() -> f64 {
+    1e-6
+}
+
+/// The variable step of Aboulnasr & Mayyas (IEEE Trans. Signal Processing 45(3), 631–639, 1997),
+/// eq. (A3): p_k = β p_{k−1} + (1 − β) v̂_kᵀ v̂_{k−1}, μ_{k+1} = clip(a μ_k + γ ρ_k², μ_min, μ),
+/// with ρ_k = p_k / r_k the correlation normalised by r_k = β r_{k−1} + (1 − β)‖v̂_k‖‖v̂_{k−1}‖
+/// (armlab's change: unit-free, so that one γ serves schemes whose v̂ differ 10⁴ in scale).
+/// White noise leaves ρ near 0, and μ decays toward μ_min; an error still correlated from one
+/// period to the next (something left to learn) keeps μ high.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VariableStep {
+    /// a, the step's memory per period, in (0, 1).
+    pub a: f64,
+    /// β, the correlation's memory per period, in [0, 1).
+    pub beta: f64,
+    /// γ, how fast correlation raises the step.
+    pub gamma: f64,
+    /// μ_min, the floor of the step.
+    pub mu_min: f64,
+}
+
+/// Switching σ-modification (Ioannou & Tsakalis, IEEE TAC 31(11), 1986), eq. (A4): no leakage
+/// while ‖w‖ ≤ M₀, σ₀(‖w‖/M₀ − 1) up to 2M₀, σ₀ beyond: the weights the law needs inside the
+/// ball are never pulled toward zero, and drift outside it is.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwitchingSigma {
+    /// M₀, the norm below which nothing leaks.
+    pub m0: f64,
+    /// σ₀, the leakage per period beyond 2M₀.
+    pub sigma0: f64,
+}
+
+impl SwitchingSigma {
+    /// σ_k for weights of norm `w_norm`, eq. (A4).
+    pub fn at(&self, w_norm: f64) -> f64 {
+        if w_norm <= self.m0 {
+            0.0
+        } else if w_norm <= 2.0 * self.m0 {
+            self.sigma0 * (w_norm / self.m0 - 1.0)
+        } else {
+            self.sigma0
+        }
+    }
 }
 
 impl Default for RobustLaw {
@@ -66,6 +146,13 @@ impl Default for RobustLaw {
             e_mod: 0.0,
             max_weight_norm: None,
             dead_zone_mps2: 0.0,
+            tight_mu: 0.0,
+            tight_exact: false,
+            tight_c: default_tight_c(),
+            augmented_error: false,
+            filter_hz: 0.0,
+            vss: None,
+            switching_sigma: None,
         }
     }
 }
@@ -76,30 +163,36 @@ impl RobustLaw {
         *self == Self::default()
     }
 
+    /// True when the step follows the loop (eq. A1: [`RobustLaw::tight_mu`] on).
+    pub fn follows_the_loop(&self) -> bool {
+        self.tight_mu > 0.0
+    }
+
     /// The step η of eq. (24) under the laws that change it: gradient clipping,
     /// η / (1 + μ‖g‖²) with `grad_norm2` = ‖∂I/∂w‖²; the normalised law, η / m² with
-    /// m² = 1 + μ n_s²; and the stability bound, min(η, s g*(α, d) / n_s²), with `regressor_norm2`
-    /// = n_s² of eq. (R1) and `stable_gain` = g*(α, d) of eq. (R2). The norms are computed only
-    /// when a law needs them.
+    /// m² = 1 + μ n_s² and `regressor_norm2` = n_s² of eq. (R1); and the stability bound,
+    /// min(η, s g*(α, d) / λ̂), with `tight_bound` = λ̂ of eq. (R3) and `stable_gain` = g*(α, d)
+    /// of eq. (R2). The norms are computed only when a law needs them.
     pub fn step_size(
         &self,
         eta: f64,
         grad_norm2: impl FnOnce() -> f64,
         regressor_norm2: impl FnOnce() -> f64,
+        tight_bound: impl FnOnce() -> f64,
         stable_gain: f64,
     ) -> f64 {
         let mut eta = eta;
         if self.clip_mu > 0.0 {
             eta /= 1.0 + self.clip_mu * grad_norm2();
         }
-        if self.regressor_mu > 0.0 || self.stable_step > 0.0 {
-            let ns2 = regressor_norm2();
-            if self.regressor_mu > 0.0 {
-                eta /= 1.0 + self.regressor_mu * ns2;
-            }
-            // ηλ_max ≤ s g*(α, d), with λ_max ≤ n_s² (eq. R2).
-            if self.stable_step > 0.0 && ns2 > 0.0 {
-                eta = eta.min(self.stable_step * stable_gain / ns2);
+        if self.regressor_mu > 0.0 {
+            eta /= 1.0 + self.regressor_mu * regressor_norm2();
+        }
+        // ηλ_max ≤ s g*(α, d), with λ_max ≤ λ̂ (eqs. R2, R3).
+        if self.stable_step > 0.0 {
+            let lambda = tight_bound();
+            if lambda > 0.0 {
+                eta = eta.min(self.stable_step * stable_gain / lambda);
             }
         }
         eta
@@ -124,6 +217,22 @@ impl RobustLaw {
 /// geometrically: ‖Δw(t)‖ ≤ η sup‖v‖ max_l c_l / (2√μ (1 − α)).
 pub fn regressor_norm2(g_norm2: f64, layer_inputs_norm2: f64) -> f64 {
     g_norm2 * layer_inputs_norm2
+}
+
+/// Eq. (R3), λ̂ = (1 + K_D T) · ‖G_trainᵀ G_true‖₂ · Σ_l (Π_{k>l} s_max²‖W_k‖₂²)(‖x_l‖² + 1): a
+/// bound on the gain λ_max of the linearised update in the loop the network sits in.
+///
+/// The update is Δw = η ξ_trainᵀ v, and v answers a weight change δw as −ξ_true δw, with
+/// ξ = G ∂Φ/∂w and G the gradient factor the training uses (G_train: K'_P for scheme 4) or the
+/// one the loop has (G_true: K_P for scheme 4, whose Φ_x reaches the acceleration as K_P Φ_x); so
+/// the gain is λ_max(ξ_trainᵀ ξ_true) ≤ ‖G_trainᵀ G_true‖₂ ‖∂Φ/∂w‖₂², not ‖G_train‖²: for scheme
+/// 4 that is K'_P K_P, 100× its ‖K'_P‖². ‖∂Φ/∂w‖₂² is bounded by [`super::nn::Mlp::jacobian_bound`],
+/// which counts the hidden layers through the weights above them (the output layer alone is
+/// ‖h̄‖²; eq. (R1)'s n_s² counts the hidden layer's inputs unscaled, which undercounts once
+/// ‖W_out‖ > 1/s_max, 4 for the sigmoid). (1 + K_D T): v = Ë + K_D Ė + K_P E, and a change of
+/// the acceleration over one period moves K_D Ė by K_D T of it by the period's end.
+pub fn tight_bound(kd_t: f64, g_product: f64, jacobian_bound: f64) -> f64 {
+    (1.0 + kd_t) * g_product * jacobian_bound
 }
 
 /// Eq. (R2), g*(α, d): the largest ηλ for which the linearised update is stable.

@@ -33,6 +33,7 @@ pub mod neural_fly;
 pub mod nn;
 pub mod reference;
 pub mod scheme;
+pub mod step_law;
 
 pub use adaptive::{AdaptiveGains, SlotineLi};
 pub use compensator::{Compensator, InputScale, NnConfig, NnInputs, RobustLaw};

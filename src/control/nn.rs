@@ -28,6 +28,14 @@ impl Activation {
         }
     }
 
+    /// The largest slope the unit has anywhere: ¼ for the sigmoid (at 0), 1 for tanh.
+    pub fn max_slope(self) -> f64 {
+        match self {
+            Activation::Sigmoid => 0.25,
+            Activation::Tanh => 1.0,
+        }
+    }
+
     /// The derivative, written in terms of the unit's output y.
     #[inline]
     pub fn slope_from_output(self, y: f64) -> f64 {
@@ -173,6 +181,12 @@ impl Mlp {
         &self.acts[last..last + self.outputs()]
     }
 
+    /// Φ of the last `forward`.
+    pub fn outputs_of_last_forward(&self) -> &[f64] {
+        let last = self.act_offsets[self.sizes.len() - 1];
+        &self.acts[last..last + self.outputs()]
+    }
+
     /// The backward pass: ∂I/∂w from ∂I/∂Φ at the inputs of the last `forward`.
     pub fn backward(&mut self, d_i_d_phi: &[f64]) {
         let layers = self.sizes.len();
@@ -263,6 +277,62 @@ impl Mlp {
         let hidden_end = self.act_offsets[self.sizes.len() - 1];
         let bias = (self.sizes.len() - 1) as f64;
         bias + self.acts[..hidden_end].iter().map(|x| x * x).sum::<f64>()
+    }
+
+    /// ∂I/∂w, to set it (a law that forms its own gradient, as a filtered regressor times a
+    /// filtered error).
+    pub fn gradient_mut(&mut self) -> &mut [f64] {
+        &mut self.grad
+    }
+
+    /// The number of layers of weights.
+    pub fn layers(&self) -> usize {
+        self.sizes.len() - 1
+    }
+
+    /// ‖W_l‖₂ of layer `l`'s weights (its bias column left out): exact from the smaller Gram
+    /// matrix when that side has at most 16 rows, else the Frobenius norm (an upper bound).
+    pub fn layer_spectral_norm(&self, l: usize) -> f64 {
+        let (n_in, n_out) = (self.sizes[l], self.sizes[l + 1]);
+        let w = &self.weights[self.offsets[l]..self.offsets[l + 1]];
+        let at = |j: usize, i: usize| w[j * (n_in + 1) + i];
+        let side = n_in.min(n_out);
+        if side > 16 {
+            let f: f64 = (0..n_out)
+                .flat_map(|j| (0..n_in).map(move |i| (j, i)))
+                .map(|(j, i)| at(j, i).powi(2))
+                .sum();
+            return f.sqrt();
+        }
+        let mut gram = [0.0; 256];
+        for a in 0..side {
+            for b in 0..side {
+                gram[a * side + b] = if n_out <= n_in {
+                    (0..n_in).map(|i| at(a, i) * at(b, i)).sum()
+                } else {
+                    (0..n_out).map(|j| at(j, a) * at(j, b)).sum()
+                };
+            }
+        }
+        let mut eig = [0.0; 16];
+        super::dense::sym_eigenvalues(&mut gram[..side * side], side, &mut eig);
+        eig[side - 1].max(0.0).sqrt()
+    }
+
+    /// Σ_l (Π_{k>l} s_max² ‖W_k‖₂²)(‖x_l‖² + 1) over the layers of the last `forward`: a bound on
+    /// ‖∂Φ/∂w‖₂² (the output layer's term is ‖h̄‖², each layer below it scaled by what the
+    /// layers above can amplify: their weights' spectral norms times the activation's largest
+    /// slope, [`Activation::max_slope`]).
+    pub fn jacobian_bound(&self) -> f64 {
+        let s2 = self.activation.max_slope().powi(2);
+        let mut above = 1.0;
+        let mut total = 0.0;
+        for l in (0..self.layers()).rev() {
+            let x = &self.acts[self.act_offsets[l]..self.act_offsets[l + 1]];
+            total += above * (1.0 + x.iter().map(|v| v * v).sum::<f64>());
+            above *= s2 * self.layer_spectral_norm(l).powi(2);
+        }
+        total
     }
 
     /// ‖w‖₂ over every weight and bias.
@@ -356,6 +426,52 @@ mod tests {
         );
         assert_eq!(a.weights(), b.weights());
         assert_ne!(a.weights(), c.weights());
+    }
+
+    #[test]
+    fn the_jacobian_bound_holds_at_random_weights_and_inputs() {
+        // ‖∂Φ/∂w‖₂² = λ_max(J Jᵀ) (J the N × n_w Jacobian, one backward pass per output) never
+        // exceeds the bound. With the hidden units in their working range (weights up to 1) the
+        // bound is within 10× of it; with saturated units (weights up to 10) it is as loose as
+        // the largest slope s_max is above the slopes there.
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut worst: f64 = 0.0;
+        let mut worst_saturated: f64 = 0.0;
+        for act in [Activation::Sigmoid, Activation::Tanh] {
+            for trial in 0..40 {
+                let mut net = Mlp::new(&[6, 8, 2], act, trial).unwrap();
+                let scale = [0.3, 1.0, 3.0, 10.0][trial as usize % 4];
+                for w in net.weights_mut() {
+                    *w = rng.gen_range(-scale..scale);
+                }
+                let x: Vec<f64> = (0..6).map(|_| rng.gen_range(-2.0..2.0)).collect();
+                net.forward(&x);
+                let bound = net.jacobian_bound();
+                let mut rows = Vec::new();
+                for n in 0..2 {
+                    let mut e = [0.0; 2];
+                    e[n] = 1.0;
+                    net.backward(&e);
+                    rows.push(net.gradient().to_vec());
+                }
+                let g = |a: usize, b: usize| -> f64 {
+                    rows[a].iter().zip(&rows[b]).map(|(x, y)| x * y).sum()
+                };
+                let (a, b, c) = (g(0, 0), g(1, 1), g(0, 1));
+                let lmax = 0.5 * (a + b) + (0.25 * (a - b).powi(2) + c * c).sqrt();
+                assert!(
+                    lmax <= bound * (1.0 + 1e-12),
+                    "{act:?}: λ_max {lmax} > bound {bound}"
+                );
+                if scale <= 1.0 {
+                    worst = worst.max(bound / lmax);
+                } else {
+                    worst_saturated = worst_saturated.max(bound / lmax);
+                }
+            }
+        }
+        println!("bound / λ_max at worst {worst:.2} (weights ≤ 1), {worst_saturated:.1} (≤ 10)");
+        assert!(worst < 10.0, "{worst}");
     }
 
     #[test]

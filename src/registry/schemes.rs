@@ -154,15 +154,18 @@ fn check(sc: &Scenario) -> Check {
     ] {
         non_negative(&format!("controller.nn.robust.{key}"), v, "gain")?;
     }
-    if !(0.0..=1.0).contains(&r.stable_step) {
+    // s may exceed 1: λ̂ of eq. (R3) bounds the loop's gain from above, so the true edge lies at
+    // or beyond s = 1 (`control::laws::RobustLaw::stable_step`).
+    if !(r.stable_step >= 0.0 && r.stable_step.is_finite()) {
         return Err(bad(
             "controller.nn.robust.stable_step",
             format!(
-                "a safety fraction in (0, 1] of the stability bound (0: off), got {}",
+                "a fraction ≥ 0 of the stability bound (0: off; above 1 is allowed, the bound being an upper bound on the loop's gain), got {}",
                 r.stable_step
             ),
         ));
     }
+    check_step_law(r)?;
     if let Some(m) = r.max_weight_norm
         && !(m > 0.0)
     {
@@ -182,6 +185,53 @@ fn check(sc: &Scenario) -> Check {
             "controller.nn.train_delay_periods",
             format!("fewer control periods than the run has ({steps})"),
         ));
+    }
+    Ok(())
+}
+
+/// The keys of the step that follows the loop (eqs. A1–A5 of `control::step_law`): in range, and
+/// given only with it on (`tight_mu` > 0).
+fn check_step_law(r: &RobustLaw) -> Check {
+    let key = |k: &str| format!("controller.nn.robust.{k}");
+    if !(r.tight_mu >= 0.0 && r.tight_mu.is_finite()) {
+        return Err(bad(key("tight_mu"), format!("a normalised step μ ≥ 0 (0: off), got {}", r.tight_mu)));
+    }
+    if !(r.tight_c > 0.0 && r.tight_c.is_finite()) {
+        return Err(bad(key("tight_c"), format!("a positive regulariser c, got {}", r.tight_c)));
+    }
+    non_negative(&key("filter_hz"), r.filter_hz, "cutoff in Hz")?;
+    if !r.follows_the_loop() {
+        for (k, on) in [
+            ("augmented_error", r.augmented_error),
+            ("tight_exact", r.tight_exact),
+            ("filter_hz", r.filter_hz > 0.0),
+            ("vss", r.vss.is_some()),
+            ("switching_sigma", r.switching_sigma.is_some()),
+        ] {
+            if on {
+                return Err(bad(key(k), "tight_mu > 0 as well: it is a part of the step that follows the loop"));
+            }
+        }
+    }
+    if let Some(v) = &r.vss {
+        if !(v.a > 0.0 && v.a < 1.0) {
+            return Err(bad(key("vss.a"), format!("a memory in (0, 1), got {}", v.a)));
+        }
+        if !(v.beta >= 0.0 && v.beta < 1.0) {
+            return Err(bad(key("vss.beta"), format!("a memory in [0, 1), got {}", v.beta)));
+        }
+        non_negative(&key("vss.gamma"), v.gamma, "gain")?;
+        if !(v.mu_min > 0.0 && v.mu_min <= r.tight_mu) {
+            return Err(bad(key("vss.mu_min"), format!("a floor in (0, tight_mu = {}], got {}", r.tight_mu, v.mu_min)));
+        }
+    }
+    if let Some(s) = &r.switching_sigma {
+        if !(s.m0 > 0.0 && s.m0.is_finite()) {
+            return Err(bad(key("switching_sigma.m0"), format!("a positive norm, got {}", s.m0)));
+        }
+        if !(s.sigma0 >= 0.0 && s.sigma0 < 1.0) {
+            return Err(bad(key("switching_sigma.sigma0"), format!("a leakage per period in [0, 1), got {}", s.sigma0)));
+        }
     }
     Ok(())
 }
@@ -241,6 +291,9 @@ pub fn nn_config(
         pause_when_saturated: nn.pause_when_saturated,
         train_delay_periods: nn.train_delay_periods,
         step_scale: nn.step_scale,
+        // ‖K_D‖₂ T: the largest derivative gain of the loop (the gains are diagonal) times T.
+        loop_kd_t: sc.controller.kd.iter().copied().fold(0.0, f64::max) * sc.timing.control_period_s,
+        period_s: sc.timing.control_period_s,
         robust: nn.robust,
         input_scale: nn.robust.input_scale.then(|| input_scale(sc, nn.inputs)),
     })
