@@ -421,3 +421,162 @@ fn with_a_training_delay_v_is_paired_with_the_g_of_the_instant_it_measures() {
         "no training happened"
     );
 }
+
+/// Law A with these changes over its defaults (μ = 1, no momentum, η = 1).
+fn law_a(delay: usize, f: impl FnOnce(&mut RobustLaw)) -> Compensator<2> {
+    let mut r = RobustLaw {
+        tight_mu: 1.0,
+        ..RobustLaw::default()
+    };
+    f(&mut r);
+    let mut c = comp_with(r, 0.0, delay);
+    c.cfg.eta = 1.0;
+    c
+}
+
+#[test]
+fn law_a_steps_by_mu_over_the_tight_bound_of_the_pass() {
+    // Eq. (A1) with the bound of eq. (R3): Δw = μ ξᵀv/(c + λ̂), λ̂ = (1 + K_D T)‖GᵀG‖₂ B(net),
+    // which is plain descent at η = μ/(c + λ̂), here with K_D T = 0.2 and G ≠ Gᵀ.
+    let g = MatN::<2>::new(0.8, 0.2, -0.1, 0.5);
+    let v = VecN::<2>::new(0.3, -0.4);
+    let mut a = law_a(0, |r| r.tight_c = 1e-3);
+    a.cfg.loop_kd_t = 0.2;
+    let mut probe = a.clone();
+    probe.step(None, g, g, &des(0.0), false);
+    let gg = (g.transpose() * g).symmetric_eigenvalues().max();
+    let lambda = 1.2 * gg * probe.net().jacobian_bound();
+    let mut plain = comp(RobustLaw::default(), 0.0);
+    plain.cfg.eta = 1.0 / (1e-3 + lambda);
+    let (dw, want) = (one_step_g(&mut a, g, v), one_step_g(&mut plain, g, v));
+    assert!(dist(&dw, &want) <= 1e-12 * dist(&want, &vec![0.0; want.len()]));
+}
+
+/// One step on v after priming with G = `g` for both the training and the loop.
+fn one_step_g(c: &mut Compensator<2>, g: MatN<2>, v: VecN<2>) -> Vec<f64> {
+    c.step(None, g, g, &des(0.0), false);
+    let before = c.net().weights().to_vec();
+    c.step(Some(&v), g, g, &des(0.01), false);
+    c.net()
+        .weights()
+        .iter()
+        .zip(&before)
+        .map(|(a, b)| a - b)
+        .collect()
+}
+
+#[test]
+fn the_exact_gain_is_the_largest_eigenvalue_of_the_updates_effect_on_v() {
+    // tight_exact: λ̂ = (1 + K_D T)‖G J Jᵀ Gᵀ‖₂, and one step of μ/λ̂ along ξᵀv changes the
+    // network's GΦ at that pass by exactly μ/(1 + K_D T) of v when v lies along the top
+    // eigenvector of ξξᵀ (first order: the output layer is linear, the hidden layer nearly so at
+    // this small step).
+    let g = MatN::<2>::new(0.8, 0.2, -0.1, 0.5);
+    let mut c = law_a(0, |r| {
+        r.tight_exact = true;
+        r.tight_mu = 1e-4;
+    });
+    c.cfg.loop_kd_t = 0.2;
+    c.step(None, g, g, &des(0.0), false);
+    // J's rows at the primed pass, and the top eigenvector of M = G J Jᵀ Gᵀ.
+    let mut rows = Vec::new();
+    for n in 0..2 {
+        let mut e = [0.0; 2];
+        e[n] = 1.0;
+        c.net.backward(&e);
+        rows.push(c.net().gradient().to_vec());
+    }
+    let jj = MatN::<2>::from_fn(|a, b| rows[a].iter().zip(&rows[b]).map(|(x, y)| x * y).sum());
+    let m = g * jj * g.transpose();
+    let eig = m.symmetric_eigen();
+    let i = if eig.eigenvalues[0] > eig.eigenvalues[1] {
+        0
+    } else {
+        1
+    };
+    let v = eig.eigenvectors.column(i).into_owned() * 0.1;
+    let phi0 = VecN::<2>::from_column_slice(c.net().outputs_of_last_forward());
+    let mut probe = c.clone();
+    probe.learning = false;
+    c.step(Some(&v), g, g, &des(0.01), false);
+    // Φ at the trained pass after the update: redo its forward pass.
+    let x = probe.input.clone();
+    let phi1 = VecN::<2>::from_column_slice(c.net.forward(&x));
+    let moved = g * (phi1 - phi0);
+    let want = v * (1e-4 / 1.2);
+    assert!(
+        (moved - want).norm() < 1e-3 * want.norm(),
+        "GΔΦ = {moved}, want {want}"
+    );
+}
+
+#[test]
+fn the_augmented_error_removes_a_known_delay_from_the_error_equation() {
+    // Eq. (A2): with d = 1, v̂_k = v_k − G(Φ(w_k; x_{k−2}) − Φ_{k−2}). Feed v as a plant with that
+    // delay would (v_k = d − GΦ_{k−2}, d fixed): the corrected error equals d − GΦ(w_k; x_{k−2}),
+    // what v would be had the current weights acted, so the law converges as an undelayed one:
+    // at μ = 1.5 (above the delayed edge g*(0, 1) = 1, below the undelayed 2) it converges with
+    // v̂ and diverges without it.
+    let run = |augmented: bool| {
+        let mut c = law_a(1, |r| {
+            r.tight_exact = true;
+            r.tight_mu = 1.5;
+            r.augmented_error = augmented;
+        });
+        let target = VecN::<2>::new(0.5, -0.3);
+        let g = MatN::<2>::identity();
+        let mut outputs: Vec<VecN<2>> = Vec::new();
+        let mut last = 0.0;
+        for k in 0..400 {
+            let v = (k >= 2).then(|| target - g * outputs[k - 2]);
+            let phi = c.step(v.as_ref(), g, g, &des(0.0), false);
+            outputs.push(phi);
+            if let Some(v) = v {
+                last = v.norm();
+            }
+        }
+        last
+    };
+    let (with, without) = (run(true), run(false));
+    assert!(with < 1e-6, "with v̂: |v| = {with:e}");
+    assert!(
+        !(without < 1.0),
+        "without v̂ it converged: |v| = {without:e}"
+    );
+}
+
+#[test]
+fn switching_sigma_leaks_only_outside_its_ball() {
+    // Eq. (A4): σ = 0 up to M₀, σ₀(‖w‖/M₀ − 1) to 2M₀, σ₀ beyond; with v = 0 the weights then
+    // shrink by exactly that factor per step outside the ball and not at all inside.
+    let s = crate::control::laws::SwitchingSigma {
+        m0: 1.0,
+        sigma0: 0.1,
+    };
+    assert_eq!(
+        (s.at(0.5), s.at(1.0), s.at(1.5), s.at(3.0)),
+        (0.0, 0.0, 0.05, 0.1)
+    );
+    for (scale, leak) in [(0.1, 0.0), (100.0, 0.1)] {
+        let mut c = law_a(0, |r| r.switching_sigma = Some(s));
+        for w in c.net_mut().weights_mut() {
+            *w *= scale;
+        }
+        c.step(None, MatN::identity(), MatN::identity(), &des(0.0), false);
+        let (w0, n0) = (c.net().weights().to_vec(), c.net().weight_norm());
+        assert!((scale < 1.0) == (n0 < 1.0), "{n0}");
+        c.step(
+            Some(&VecN::zeros()),
+            MatN::identity(),
+            MatN::identity(),
+            &des(0.01),
+            false,
+        );
+        for (w, w0) in c.net().weights().iter().zip(&w0) {
+            assert!(
+                (w - (1.0 - leak) * w0).abs() <= 1e-12 * w0.abs().max(1e-300),
+                "{w} vs {w0}"
+            );
+        }
+    }
+}
