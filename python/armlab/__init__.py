@@ -13,21 +13,36 @@ A controller of your own is any object with ``control(self, obs) -> N joint torq
 from __future__ import annotations
 
 import hashlib
+import operator
 import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Iterable, List, Mapping, Optional, Sequence, Union
+from typing import Any, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
 from . import _native
 from ._errors import ArmlabError, ControllerError, LogError, ScenarioError
-from ._results import Choice, Margin, Probe, Record, RobustnessRow, Summary, SweepOutput
+from ._results import (
+    BenchmarkResults,
+    BenchmarkShard,
+    BoardRow,
+    Choice,
+    Margin,
+    Probe,
+    Record,
+    RobustnessRow,
+    Summary,
+    SweepOutput,
+)
 from ._native import LINKS, SUPPORTED_LINKS, Model, Obs, Run, Scenario
 
 __all__ = [
     "LINKS",
     "SUPPORTED_LINKS",
     "ArmlabError",
+    "BenchmarkResults",
+    "BenchmarkShard",
+    "BoardRow",
     "Choice",
     "ControllerError",
     "Margin",
@@ -43,6 +58,9 @@ __all__ = [
     "Obs",
     "Run",
     "Scenario",
+    "benchmark",
+    "benchmark_merge",
+    "benchmarks_dir",
     "builtin_controllers",
     "compare",
     "load_scenario",
@@ -131,22 +149,22 @@ def _controllers(controllers: Optional[Iterable[ControllerLike]]) -> Optional[li
     return list(controllers)
 
 
-_SCENARIOS: Optional[Path] = None
+_DATA: Optional[Path] = None
 
 
-def scenarios_dir() -> Path:
-    """The repository's ``scenarios/`` folder, as embedded in the package (written once to a
-    folder under the temporary directory, named by its contents): the suites
-    (``scenarios_dir() / "robustness"``) and every example scenario, with their ``base =``
-    chains."""
-    global _SCENARIOS
-    if _SCENARIOS is not None:
-        return _SCENARIOS
-    files = _native.scenario_files()
+def _data_dir() -> Path:
+    """The repository's ``scenarios/`` and ``benchmarks/`` folders, as embedded in the package,
+    written once side by side (so that a protocol's ``../scenarios/...`` resolves) to a folder
+    under the temporary directory, named by their contents."""
+    global _DATA
+    if _DATA is not None:
+        return _DATA
+    files = [("scenarios/" + rel, text) for rel, text in _native.scenario_files()]
+    files += [("benchmarks/" + rel, text) for rel, text in _native.benchmark_files()]
     digest = hashlib.sha256(json.dumps(files).encode()).hexdigest()[:16]
-    root = Path(tempfile.gettempdir()) / f"armlab-scenarios-{digest}"
+    root = Path(tempfile.gettempdir()) / f"armlab-data-{digest}"
     if not (root / ".complete").exists():
-        tmp = Path(tempfile.mkdtemp(prefix="armlab-scenarios-"))
+        tmp = Path(tempfile.mkdtemp(prefix="armlab-data-"))
         for rel, text in files:
             p = tmp / rel
             p.parent.mkdir(parents=True, exist_ok=True)
@@ -159,8 +177,23 @@ def scenarios_dir() -> Path:
             import shutil
 
             shutil.rmtree(tmp, ignore_errors=True)
-    _SCENARIOS = root
+    _DATA = root
     return root
+
+
+def scenarios_dir() -> Path:
+    """The repository's ``scenarios/`` folder, as embedded in the package (written once to a
+    folder under the temporary directory, named by its contents): the suites
+    (``scenarios_dir() / "robustness"``) and every example scenario, with their ``base =``
+    chains."""
+    return _data_dir() / "scenarios"
+
+
+def benchmarks_dir() -> Path:
+    """The repository's ``benchmarks/`` folder, as embedded in the package, beside
+    ``scenarios_dir()``: the protocols (``benchmarks_dir() / "v1.toml"``) and their reference
+    values."""
+    return _data_dir() / "benchmarks"
 
 
 def load_scenario(path: Optional[PathLike] = None, set: Overrides = None) -> Scenario:
@@ -248,6 +281,49 @@ def sweep(file: PathLike, controllers: Optional[Iterable[ControllerLike]] = None
     name the Python controllers given in ``controllers`` beside the built-ins, and its axes may
     set their ``params`` (``controller.NAME.KEY``)."""
     return SweepOutput.of(_native.sweep(os.fspath(file), _controllers(controllers)))
+
+
+def benchmark(
+    protocol: Optional[PathLike] = None,
+    controllers: Optional[Iterable[ControllerLike]] = None,
+    entries: Sequence[str] = (),
+    quick: bool = False,
+    shard: Optional[Tuple[int, int]] = None,
+    out_dir: Optional[PathLike] = None,
+) -> Union[BenchmarkResults, BenchmarkShard]:
+    """A benchmark protocol (None: ``armlab-v1``, ``benchmarks_dir() / "v1.toml"``) exactly as
+    ``armlab benchmark`` runs it, with each Python controller of ``controllers`` (and each
+    ``NAME`` or ``NAME@FILE`` of ``entries``) as an entry beside the protocol's own: the scored
+    results and leaderboard (``benchmark --json``). ``quick`` runs the protocol's quick subset;
+    ``shard=(i, n)`` runs one part of n and returns it for ``benchmark_merge``. With ``out_dir``
+    the files the command writes are written there too (results.json, leaderboard.md,
+    leaderboard.html; a shard's JSON)."""
+    path = benchmarks_dir() / "v1.toml" if protocol is None else Path(os.fspath(protocol))
+    if shard is not None:
+        if isinstance(shard, (str, bytes)) or len(shard) != 2:
+            raise ValueError(f"shard: expected a pair (i, n), not {shard!r}")
+        shard = (operator.index(shard[0]), operator.index(shard[1]))
+    if isinstance(entries, str):
+        entries = [entries]
+    r = _native.benchmark(
+        os.fspath(path),
+        _controllers(controllers),
+        [str(e) for e in entries],
+        bool(quick),
+        shard,
+        None if out_dir is None else os.fspath(out_dir),
+    )
+    return BenchmarkShard.of(r) if shard is not None else BenchmarkResults.of(r)
+
+
+def benchmark_merge(paths: Iterable[PathLike], out_dir: Optional[PathLike] = None) -> BenchmarkResults:
+    """Merge benchmark shards (their files, or folders holding one each, as ``benchmark(...,
+    shard=(i, n), out_dir=...)`` or ``armlab benchmark --shard`` wrote them) into the whole
+    results (``benchmark-merge``); shards of other protocols, builds or entries are refused."""
+    if isinstance(paths, (str, bytes, os.PathLike)):
+        paths = [paths]
+    r = _native.benchmark_merge([os.fspath(p) for p in paths], None if out_dir is None else os.fspath(out_dir))
+    return BenchmarkResults.of(r)
 
 
 def builtin_controllers() -> list:

@@ -149,3 +149,63 @@ class SweepOutput(Record):
     axes: List[str]
     results: List[CaseResult]
     _nested = {"results": _list_of(CaseResult)}
+
+
+class BoardRow(Record):
+    """An entry's row of a benchmark's leaderboard (``benchmark --json``'s ``board``): its place,
+    its primary score with the 95% interval (``primary["value"]``, ``primary["lo"]``,
+    ``primary["hi"]``), the aggregates, the per-suite means, P(improvement over ct), the runs
+    that converged, the worst floor-regret and ratio to ct with where, and its margins."""
+
+    __slots__ = ()
+    rank: int
+    entry: str
+    primary: Dict[str, Any]
+    aggregates: Dict[str, Any]
+    suites: Dict[str, float]
+    p_improvement_over_ct: Dict[str, Any]
+    converged: List[int]
+    worst_regret: Dict[str, Any]
+    worst_ratio_to_ct: Dict[str, Any]
+    median_converge_s: Optional[float]
+    peak_torque_nm: Optional[float]
+    step_margin: Optional[Dict[str, Any]]
+    eta_insensitive: Optional[List[int]]
+    delay_margin: Optional[Dict[str, Any]]
+    effects: Dict[str, Dict[str, Dict[str, Any]]]
+
+
+class BenchmarkResults(Record):
+    """A benchmark's merged, scored results (``benchmark --json``): ``meta`` (the protocol, its
+    hash, the build, the entries, scenarios, seeds and reference values), ``board`` (best
+    first), ``improvement`` (P(entry i > entry j)), ``profiles``, ``heatmap``, and every scored
+    run and margin search. ``row(name)`` is an entry's row of the board."""
+
+    __slots__ = ()
+    meta: Dict[str, Any]
+    board: List[BoardRow]
+    improvement: List[List[Dict[str, Any]]]
+    profiles: List[Dict[str, Any]]
+    heatmap: List[List[float]]
+    runs: List[Dict[str, Any]]
+    margins: List[Dict[str, Any]]
+    _nested = {"board": _list_of(BoardRow)}
+
+    def row(self, entry: str) -> BoardRow:
+        """The board's row of the entry named ``entry``."""
+        for r in self["board"]:
+            if r["entry"] == entry:
+                return r
+        names = ", ".join(r["entry"] for r in self["board"])
+        raise KeyError(f"no entry {entry!r} on the board (it has {names})")
+
+
+class BenchmarkShard(Record):
+    """One shard of a benchmark (``benchmark --shard``'s JSON): ``meta``, ``shard`` ([i, n]), its
+    runs and margin searches; merge shards with ``armlab.benchmark_merge``."""
+
+    __slots__ = ()
+    meta: Dict[str, Any]
+    shard: List[int]
+    runs: List[Dict[str, Any]]
+    margins: List[Dict[str, Any]]

@@ -160,7 +160,7 @@ impl Run {
 /// of `controllers` in order (every built-in when it is None). The same object given twice is
 /// the same controller twice, as a name given twice is; an empty list names nothing and is
 /// refused.
-fn registry_for(
+pub(crate) fn registry_for(
     controllers: Option<&Bound<'_, PyList>>,
     shared: &Arc<Shared>,
 ) -> PyResult<(Registry, Vec<Arc<ControllerSpec>>)> {
@@ -196,7 +196,7 @@ fn registry_for(
 
 /// After a call into armlab: the first Python controller's error if one was raised (it
 /// stopped the work), else the library's own result.
-fn finish<T>(py: Python<'_>, shared: &Shared, r: armlab::Result<T>) -> PyResult<T> {
+pub(crate) fn finish<T>(py: Python<'_>, shared: &Shared, r: armlab::Result<T>) -> PyResult<T> {
     if let Some(e) = shared.take_error() {
         return Err(e);
     }

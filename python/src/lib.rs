@@ -9,6 +9,7 @@
 //! thread watches for Ctrl-C ([`interruptible`]).
 
 mod batched;
+mod bench;
 mod calls;
 mod controller;
 mod convert;
@@ -209,6 +210,13 @@ fn scenario_files() -> Vec<(&'static str, &'static str)> {
     embedded::FILES.to_vec()
 }
 
+/// Every benchmark protocol and reference file of the repository (path under `benchmarks/`,
+/// text), as embedded in the module.
+#[pyfunction]
+fn benchmark_files() -> Vec<(&'static str, &'static str)> {
+    embedded::BENCHMARK_FILES.to_vec()
+}
+
 /// The true arm of `scenario` at joint angles `q` over the desired path, X_d(`t`) marked (the
 /// arm panel of `armlab reproduce`'s `extra_arm` figure): (height, width, RGB bytes).
 #[pyfunction]
@@ -248,6 +256,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(spaces::observation_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_files, m)?)?;
+    m.add_function(wrap_pyfunction!(benchmark_files, m)?)?;
+    m.add_function(wrap_pyfunction!(bench::benchmark, m)?)?;
+    m.add_function(wrap_pyfunction!(bench::benchmark_merge, m)?)?;
     m.add_function(wrap_pyfunction!(_scenario_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(calls::run, m)?)?;
     m.add_function(wrap_pyfunction!(calls::compare, m)?)?;

@@ -174,9 +174,9 @@ impl<const N: usize> Compensator<N> {
         &mut self.net
     }
 
-    /// λ̂ of eq. (R3) at the pass the net holds, for the G pair (training, loop) of that pass.
-    fn tight_bound(&self, g: &MatN<N>, g_true: &MatN<N>) -> f64 {
-        // ‖G_trainᵀ G_true‖₂ from the N × N Gram matrix (N ≤ 4 links fit the stack buffer).
+    /// ‖G_trainᵀ G_true‖₂ for the G pair (training, loop) of a pass.
+    fn g_product(g: &MatN<N>, g_true: &MatN<N>) -> f64 {
+        // From the N × N Gram matrix (N ≤ 4 links fit the stack buffer).
         let m = g.transpose() * g_true;
         let gram = m.transpose() * m;
         let (mut work, mut eig) = ([0.0; 16], [0.0; 4]);
@@ -184,8 +184,27 @@ impl<const N: usize> Compensator<N> {
             work[i] = *x;
         }
         super::dense::sym_eigenvalues(&mut work[..N * N], N, &mut eig);
-        let g_product = eig[N - 1].max(0.0).sqrt();
+        eig[N - 1].max(0.0).sqrt()
+    }
+
+    /// λ̂ of eq. (R3) at the pass the net holds, for the G pair (training, loop) of that pass.
+    fn tight_bound(&self, g: &MatN<N>, g_true: &MatN<N>) -> f64 {
+        let g_product = Self::g_product(g, g_true);
         tight_bound(self.cfg.loop_kd_t, g_product, self.net.jacobian_bound())
+    }
+
+    /// The gain `stable_step` divides by: eq. (R3)'s λ̂, and at least the same product with every
+    /// layer's inputs counted unscaled (eq. R1's Σ_l(‖x_l‖² + 1)). λ̂ is the gain at the weights the
+    /// net holds; while the output weights are near zero (the first instants), it leaves out the
+    /// hidden layer's share, which the first capped steps themselves then create (‖W_out‖ from 0
+    /// to ~10 in one step saturates the sigmoid units for the rest of the run: measured on the
+    /// paper scenario over 2 s, u at η = 1000 with `stable_step = 0.5`: 0.56 m late error without
+    /// the floor, 0.35 mm with it). The unscaled count bounds that share while ‖W_out‖ ≤ 1/s_max.
+    fn stable_bound(&self, g: &MatN<N>, g_true: &MatN<N>) -> f64 {
+        let g_product = Self::g_product(g, g_true);
+        let kd_t = self.cfg.loop_kd_t;
+        tight_bound(kd_t, g_product, self.net.jacobian_bound())
+            .max(tight_bound(kd_t, g_product, self.net.layer_input_norm2()))
     }
 
     /// The gain of the update in the loop at the pass whose Jacobian rows are `j_rows`
@@ -228,7 +247,7 @@ impl<const N: usize> Compensator<N> {
             self.cfg.eta,
             || net.gradient_norm2(),
             || regressor_norm2(g.norm_squared(), net.layer_input_norm2()), // eq. (R1)
-            || self.tight_bound(g, g_true),                                // eq. (R3)
+            || self.stable_bound(g, g_true),                               // eq. (R3)
             self.stable_gain,
         ) * scale;
         // σ- and e-modification: leakage σ + κ‖v‖.

@@ -44,6 +44,28 @@ pub fn write_sweep(out: &crate::experiment::sweep::SweepOutput, dir: &Path) -> a
     write_atomic(&dir.join("sweep.csv"), super::Csv.sweep(out).as_bytes())
 }
 
+/// The files a whole benchmark's output folder receives.
+pub const BENCHMARK_FILES: [&str; 3] = ["results.json", "leaderboard.md", "leaderboard.html"];
+
+/// Write a whole benchmark's results.json, leaderboard.md and leaderboard.html into `dir`
+/// (which exists), each atomically.
+pub fn write_benchmark(res: &crate::experiment::benchmark::Results, dir: &Path) -> anyhow::Result<()> {
+    let json = serde_json::to_string(res).expect("results serialise") + "\n";
+    for (name, text) in [
+        ("results.json", json),
+        ("leaderboard.md", super::leaderboard::markdown(res)),
+        ("leaderboard.html", super::leaderboard_html::page(res)),
+    ] {
+        write_atomic(&dir.join(name), text.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// A benchmark shard's file name, for shard `i` of `n`.
+pub fn shard_file((i, n): (usize, usize)) -> String {
+    format!("benchmark-shard-{i}-of-{n}.json")
+}
+
 /// Whether a file can be created in the folder `dir`: a probe created exclusively (never
 /// through a planted link) and removed at once.
 pub(crate) fn writable(dir: &Path) -> crate::error::Result<()> {

@@ -6,19 +6,12 @@ use super::super::stop_flag;
 use super::outputs::{interrupted_or, output_file, output_files, print};
 use crate::error::{Error, Result};
 use crate::experiment::Parallel;
-use crate::experiment::benchmark::{self, Entry, Protocol, Results, ShardOutput, entry};
+use crate::experiment::benchmark::{self, Entry, Protocol, Results, entry};
 use crate::output;
+use crate::output::files::{BENCHMARK_FILES, shard_file};
 use crate::registry::Registry;
 use anyhow::anyhow;
 use std::path::{Path, PathBuf};
-
-/// The files a whole benchmark's `--out-dir` receives.
-pub const BENCHMARK_FILES: [&str; 3] = ["results.json", "leaderboard.md", "leaderboard.html"];
-
-/// A shard's file name.
-fn shard_file((i, n): (usize, usize)) -> String {
-    format!("benchmark-shard-{i}-of-{n}.json")
-}
 
 /// `armlab benchmark`.
 pub fn benchmark(reg: &Registry, a: &BenchmarkArgs) -> Result<()> {
@@ -117,7 +110,7 @@ pub fn benchmark(reg: &Registry, a: &BenchmarkArgs) -> Result<()> {
 /// Write a whole benchmark's files and print its leaderboard.
 fn finish(res: Results, out_dir: Option<&Path>, json: bool) -> Result<()> {
     if let Some(dir) = out_dir {
-        write_results(&res, dir)?;
+        output::files::write_benchmark(&res, dir)?;
     }
     if json {
         print(&serde_json::to_string_pretty(&res).expect("results serialise"))
@@ -126,56 +119,9 @@ fn finish(res: Results, out_dir: Option<&Path>, json: bool) -> Result<()> {
     }
 }
 
-/// Write results.json, leaderboard.md and leaderboard.html into `dir`, each atomically.
-pub fn write_results(res: &Results, dir: &Path) -> Result<()> {
-    let json = serde_json::to_string(res).expect("results serialise") + "\n";
-    for (name, text) in [
-        ("results.json", json),
-        ("leaderboard.md", output::leaderboard::markdown(res)),
-        ("leaderboard.html", output::leaderboard_html::page(res)),
-    ] {
-        output::files::write_atomic(&dir.join(name), text.as_bytes())?;
-    }
-    Ok(())
-}
-
-/// A shard file: `path` itself, or the one shard file in the folder `path`.
-fn shard_path(path: &Path) -> Result<PathBuf> {
-    if !path.is_dir() {
-        return Ok(path.to_path_buf());
-    }
-    let found: Vec<PathBuf> = std::fs::read_dir(path)
-        .map_err(|e| Error::input(format!("{}: {e}", path.display())))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with("benchmark-shard-"))
-        })
-        .collect();
-    match found.as_slice() {
-        [one] => Ok(one.clone()),
-        [] => Err(Error::input(format!(
-            "{}: no benchmark-shard-*.json in this folder (was the shard stopped?)",
-            path.display()
-        ))),
-        _ => Err(Error::input(format!(
-            "{}: more than one shard file; name them one by one",
-            path.display()
-        ))),
-    }
-}
-
 /// `armlab benchmark-merge`.
 pub fn benchmark_merge(paths: &[PathBuf], out_dir: Option<&Path>, json: bool) -> Result<()> {
-    let shards = paths
-        .iter()
-        .map(|p| {
-            let f = shard_path(p)?;
-            let text = crate::input::read_text(&f, 1 << 30, "a benchmark shard")?;
-            serde_json::from_str::<ShardOutput>(&text)
-                .map_err(|e| Error::input(format!("{}: not a benchmark shard: {e}", f.display())))
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let shards = benchmark::results::read_shards(paths)?;
     // The merge first: a refused merge leaves no folder behind.
     let res = benchmark::results::merge(shards)?;
     if let Some(dir) = out_dir {

@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::version::Build;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 /// One run, as a shard records it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -240,6 +241,45 @@ pub struct Results {
     pub runs: Vec<ScoredRun>,
     /// Every margin search, by unit.
     pub margins: Vec<MarginRow>,
+}
+
+/// A shard file: `path` itself, or the one shard file in the folder `path`.
+pub fn shard_path(path: &Path) -> Result<PathBuf> {
+    if !path.is_dir() {
+        return Ok(path.to_path_buf());
+    }
+    let found: Vec<PathBuf> = std::fs::read_dir(path)
+        .map_err(|e| Error::input(format!("{}: {e}", path.display())))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("benchmark-shard-"))
+        })
+        .collect();
+    match found.as_slice() {
+        [one] => Ok(one.clone()),
+        [] => Err(Error::input(format!(
+            "{}: no benchmark-shard-*.json in this folder (was the shard stopped?)",
+            path.display()
+        ))),
+        _ => Err(Error::input(format!(
+            "{}: more than one shard file; name them one by one",
+            path.display()
+        ))),
+    }
+}
+
+/// Read the shards at `paths` (each a shard file, or a folder holding exactly one).
+pub fn read_shards(paths: &[PathBuf]) -> Result<Vec<ShardOutput>> {
+    paths
+        .iter()
+        .map(|p| {
+            let f = shard_path(p)?;
+            let text = crate::input::read_text(&f, 1 << 30, "a benchmark shard")?;
+            serde_json::from_str::<ShardOutput>(&text)
+                .map_err(|e| Error::input(format!("{}: not a benchmark shard: {e}", f.display())))
+        })
+        .collect()
 }
 
 /// Join shards into the whole: the same protocol, build and entries, every unit exactly once.
