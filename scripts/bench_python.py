@@ -11,6 +11,14 @@ ratios measured side by side in one run (README, "From Python").
    Python). Both tracks must agree (same arm, same path) before any time counts.
 2. `ArmVectorEnv(64)` against 64 `ArmEnv`s stepped one after another, both replaying the torques
    of a ct run as actions: arm-steps per second.
+3. Issue 27's two targets, each a ratio measured in the same run:
+   - `ArmVectorEnv(64)`'s physics steps per second (arm-steps × physics steps per period) against
+     the Rust batched sweep's (`armlab.sweep` of the built-in ct over 64 seeds, batched worlds on
+     the same threads): target ≥ 0.8;
+   - a batched NumPy computed torque (`control_batch`, with a gain on K_P as its rate) through
+     `armlab.margins` on the robustness suite, in runs per second, against the built-in ct's runs
+     per second on the same suite and length (`armlab.robustness`, ct's own rate-free runs, 8
+     copies of the suite): target ≥ 0.5.
 
 And what limits them, by subtraction within the same round: the built-in ct in Rust on the same
 run (the loop without Python), a Python controller that only replays ct's torques (the price of
@@ -106,6 +114,31 @@ class Replay:
         tau = self.taus[min(self.k, len(self.taus) - 1)]
         self.k += 1
         return tau
+
+
+class BatchedNumpyCT(armlab.Controller):
+    """Cartesian computed torque (eqs. 4-6) on the arm's own nominal model, per arm or for a
+    stack of arms in one NumPy call (`control_batch`); `gain` scales K_P (the rate margins scans)."""
+
+    name = "batched_numpy_ct"
+    params = {"gain": 1.0}
+    rate = ("gain", "K_P factor", 0.1, 10.0)
+
+    def __init__(self, kp, kd):
+        self.kp, self.kd = np.diag(kp).copy(), np.diag(kd).copy()
+
+    def law(self, model, q, qd, x, xd, x_des, xd_des, xdd_des, gain):
+        u = xdd_des + self.kd * (xd_des - xd) + gain * self.kp * (x_des - x)  # eq. (6)
+        d_star, h_star = model.cartesian(q, qd)  # eq. (4)
+        f = np.einsum("...ij,...j->...i", d_star, u) + h_star  # eq. (5)
+        return np.einsum("...ji,...j->...i", model.J(q), f)  # τ = Jᵀ F
+
+    def control(self, obs):
+        return self.law(obs.model, obs.q, obs.qd, obs.x, obs.xd, obs.x_des, obs.xd_des, obs.xdd_des, self.params["gain"])
+
+    def control_batch(self, obs):
+        g = obs.params["gain"][:, None]
+        return self.law(obs.model, obs.q, obs.qd, obs.x, obs.xd, obs.x_des, obs.xd_des, obs.xdd_des, g)
 
 
 def mjcf(arm, dt):
@@ -253,7 +286,58 @@ def main():
             env_rounds[name].append(time.perf_counter() - t0)
     env = {k: min(v) for k, v in env_rounds.items()}
 
+    # Issue 27's targets. (1) the vector env against the Rust batched sweep, physics steps/s.
+    import os
+    import tempfile
+
+    tmp = tempfile.mkdtemp(prefix="armlab-bench-")
+    sweep_file = os.path.join(tmp, "seeds.toml")
+    with open(sweep_file, "w") as f:
+        paper = (armlab.scenarios_dir() / "paper.toml").as_posix()
+        f.write(f'base = "{paper}"\nschemes = ["ct"]\n\n[[axes]]\nkey = "timing.duration_s"\nvalues = [{a.duration}]\n\n'
+                f'[[axes]]\nkey = "seed"\nvalues = {list(range(1, n + 1))}\n')
+    sweep_t, _ = best(lambda: armlab.sweep(sweep_file), a.repeat)
+    sweep_steps_per_s = n * physics_steps / sweep_t
+    vector_steps_per_s = n * physics_steps / env["ArmVectorEnv"]
+    # (2) a batched NumPy ct through margins against the built-in ct, runs/s, on the suite.
+    suite = armlab.scenarios_dir() / "robustness"
+    short = {"timing.duration_s": min(a.duration, 4.0)}
+    bct = BatchedNumpyCT(kp, kd)
+    margins_runs = []
+
+    def margins():
+        rows = armlab.margins(suite, [bct], set=short)
+        margins_runs.append(sum(len(r["probes"]) for r in rows))
+
+    margins_t, _ = best(margins, a.repeat)
+    copies = os.path.join(tmp, "suite")
+    os.makedirs(copies)
+    for f in sorted(suite.glob("*.toml")):
+        for c in range(8):
+            with open(os.path.join(copies, f"{f.stem}_{c}.toml"), "w") as g:
+                g.write(f'base = "{f.as_posix()}"\nname = "{f.stem}_{c}"\nseed = {c + 1}\n')
+    ct_rows = []
+    ct_t, _ = best(lambda: ct_rows.append(len(armlab.robustness(copies, ["ct"], set=short))), a.repeat)
+    margins_runs_per_s = margins_runs[-1] / margins_t
+    ct_runs_per_s = ct_rows[-1] / ct_t
+
     out = {
+        "targets": {
+            "vector_env_over_rust_batched_sweep": {
+                "value": vector_steps_per_s / sweep_steps_per_s,
+                "target": 0.8,
+                "vector_env_physics_steps_per_s": vector_steps_per_s,
+                "rust_batched_sweep_physics_steps_per_s": sweep_steps_per_s,
+            },
+            "numpy_ct_margins_over_builtin_ct": {
+                "value": margins_runs_per_s / ct_runs_per_s,
+                "target": 0.5,
+                "numpy_ct_margins_runs_per_s": margins_runs_per_s,
+                "builtin_ct_runs_per_s": ct_runs_per_s,
+                "margins_runs": margins_runs[-1],
+                "ct_runs": ct_rows[-1],
+            },
+        },
         "scenario": f"paper, {a.duration} s: {instants} control instants, {physics_steps} physics steps (dt = {sc.physics_dt_s} s)",
         "tracking_rms_last_half_m": {"armlab": late(e_armlab), "mujoco": late(e_mujoco)},
         "closed_loop_physics_steps_per_s": {k: physics_steps / v for k, v in loop.items() if not k.startswith("compare")},
@@ -284,6 +368,11 @@ def main():
     for k, v in out["env_arm_steps_per_s"].items():
         print(f"{k:21s} x{n}: {v:10.0f} arm-steps/s  ({env[k]:.3f} s)")
     print(f"  ArmVectorEnv / ArmEnv: {out['env_ratio_vector_over_lone']:.2f}x (on one thread {out['env_ratio_vector_1_thread_over_lone']:.2f}x)")
+    t = out["targets"]
+    v = t["vector_env_over_rust_batched_sweep"]
+    print(f"target 1: ArmVectorEnv({n}) {v['vector_env_physics_steps_per_s']:.0f} physics steps/s, the Rust batched sweep {v['rust_batched_sweep_physics_steps_per_s']:.0f}: {v['value']:.2f}x (target >= {v['target']}: {'met' if v['value'] >= v['target'] else 'NOT met'})")
+    m = t["numpy_ct_margins_over_builtin_ct"]
+    print(f"target 2: batched NumPy ct through margins {m['numpy_ct_margins_runs_per_s']:.1f} runs/s ({m['margins_runs']} runs), built-in ct {m['builtin_ct_runs_per_s']:.1f} runs/s ({m['ct_runs']} runs): {m['value']:.2f}x (target >= {m['target']}: {'met' if m['value'] >= m['target'] else 'NOT met'})")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,9 @@ pub struct RobustLaw {
     /// 0 < ηλ < 2; the heavy-ball and delayed forms by the root test of eq. (R2) below): η is
     /// replaced by min(η, s · g*(α, d) / λ̂), with s this fraction of the bound, λ̂ the tight bound
     /// of eq. (R3) on the loop's gain λ_max (the true G, the hidden layers' share, the K_D T of
-    /// the loop), d the training delay in control periods and g* the largest stable ηλ of the
+    /// the loop; at least the same with every layer's inputs counted unscaled, eq. R1's sum, so
+    /// that the first steps from W_out = 0, where λ̂ holds no hidden-layer share yet, stay
+    /// bounded), d the training delay in control periods and g* the largest stable ηλ of the
     /// linearised update (0: off). s may exceed 1: λ̂ bounds λ_max from above (a spectral norm
     /// per layer, the activation's largest slope at every unit, ‖·‖ of a product by the product
     /// of norms), so the true edge lies at or above s = 1, and the margins measure where.
