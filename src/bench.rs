@@ -13,6 +13,8 @@ use crate::scenario::{LINKS, PAPER_TOML, Scenario};
 pub const THREE_LINK_TOML: &str = include_str!("../scenarios/three_link.toml");
 use crate::sim::{Runner, Sink, Step};
 use serde::Serialize;
+
+pub mod structural;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
@@ -63,6 +65,9 @@ pub struct BenchReport {
     /// The same plant, loop and batched-sweep figures on the three-link arm
     /// (scenarios/three_link.toml at the same 1 kHz), measured in the same repetitions.
     pub three_link: ThreeLinkReport,
+    /// The structural effects' cost per physics step against the rigid arm's (the plant alone,
+    /// and an arm of a world of several), measured in the same repetitions.
+    pub structural: Vec<structural::EffectCost>,
     /// Peak RSS of a short logged run, in MB (filled in by the CLI, which measures a child).
     pub peak_rss_mb_short: Option<f64>,
     /// Peak RSS of a 10× longer logged run, in MB.
@@ -413,6 +418,7 @@ impl Samples {
             threads: w.threads,
             margins_runs_per_s: margins_rate(),
             three_link,
+            structural: structural::costs(w.budget, REPS),
             peak_rss_mb_short: None,
             peak_rss_mb_long: None,
         }
@@ -523,6 +529,21 @@ impl std::fmt::Display for BenchReport {
             t.sweep_cases_per_s_batched_all_threads,
             t.sweep_over_two_link
         )?;
+        for c in &self.structural {
+            writeln!(
+                f,
+                "| structural, {}: rapier plant alone | {:.0} | {:.2}× the rigid arm's cost per step |",
+                c.effect, c.plant_steps_per_s, c.plant_cost_over_rigid
+            )?;
+            writeln!(
+                f,
+                "| structural, {}: one arm of {} in a world | {:.0} | {:.2}× the rigid arm's cost per arm-step |",
+                c.effect,
+                structural::BATCH,
+                c.batched_arm_steps_per_s,
+                c.batched_cost_over_rigid
+            )?;
+        }
         if let (Some(a), Some(b)) = (self.peak_rss_mb_short, self.peak_rss_mb_long) {
             writeln!(
                 f,

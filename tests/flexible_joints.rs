@@ -15,7 +15,7 @@ use armlab::plant::{
 use nalgebra::DVector;
 
 mod common;
-use common::lagrange::{Arm as Term, Body, System, sum_of};
+use common::lagrange::{Body, System, chain_links, joint_at, sum_of};
 
 fn settings(substeps: usize) -> RapierSettings {
     RapierSettings {
@@ -51,32 +51,9 @@ enum RotorModel {
 /// both relative to the parent link; link i and, on its parent, rotor i and gear output i.
 fn elastic_bodies<const N: usize>(arm: &Arm<N>, d: &Drive<N>, model: RotorModel) -> Vec<Body> {
     let n = 2 * N;
-    let abs = |i: usize| sum_of(n, &(0..=i).collect::<Vec<_>>());
     let parent = |i: usize| sum_of(n, &(0..i).collect::<Vec<_>>());
-    let joint_at = |i: usize| -> Vec<Term> {
-        (0..i)
-            .map(|j| Term {
-                len: arm.links[j].length_m,
-                c: abs(j),
-                phase: 0.0,
-            })
-            .collect()
-    };
-    let mut bodies = Vec::new();
+    let mut bodies = chain_links(&arm.links, n);
     for i in 0..N {
-        let l = &arm.links[i];
-        let mut com = joint_at(i);
-        com.push(Term {
-            len: l.com_m[0].hypot(l.com_m[1]),
-            c: abs(i),
-            phase: l.com_m[1].atan2(l.com_m[0]),
-        });
-        bodies.push(Body {
-            mass: l.mass_kg,
-            inertia: l.inertia_kgm2,
-            angle: abs(i),
-            com,
-        });
         let spin = |ratio: f64, inertia: f64| {
             let mut c = if model == RotorModel::Full {
                 parent(i)
@@ -88,7 +65,7 @@ fn elastic_bodies<const N: usize>(arm: &Arm<N>, d: &Drive<N>, model: RotorModel)
                 mass: 0.0,
                 inertia,
                 angle: c,
-                com: joint_at(i),
+                com: joint_at(&arm.links, n, i),
             }
         };
         bodies.push(spin(d.gear_ratio[i], d.rotor_inertia_kgm2[i]));

@@ -13,7 +13,7 @@ use armlab::plant::{
 use nalgebra::DVector;
 
 mod common;
-use common::lagrange::{Arm as Term, Body, Forces, System, sum_of};
+use common::lagrange::{Arm as Term, Body, Forces, System, absolute, chain_links, joint_at};
 
 fn settings(substeps: usize) -> RapierSettings {
     RapierSettings {
@@ -53,43 +53,17 @@ fn pendulum_system<'a, const N: usize>(
     tau: &'a std::cell::Cell<VecN<N>>,
 ) -> System<Forces<'a>> {
     let n = N + 1;
-    let abs = |i: usize| sum_of(n, &(0..=i).collect::<Vec<_>>());
-    let chain = |i: usize| -> Vec<Term> {
-        (0..i)
-            .map(|j| Term {
-                len: arm.links[j].length_m,
-                c: abs(j),
-                phase: 0.0,
-            })
-            .collect()
-    };
-    let mut bodies: Vec<Body> = (0..N)
-        .map(|i| {
-            let l = &arm.links[i];
-            let mut com = chain(i);
-            com.push(Term {
-                len: l.com_m[0].hypot(l.com_m[1]),
-                c: abs(i),
-                phase: l.com_m[1].atan2(l.com_m[0]),
-            });
-            Body {
-                mass: l.mass_kg,
-                inertia: l.inertia_kgm2,
-                angle: abs(i),
-                com,
-            }
-        })
-        .collect();
-    let mut bob = chain(N);
+    let mut bodies = chain_links(&arm.links, n);
+    let mut bob = joint_at(&arm.links, n, N);
     bob.push(Term {
         len: p.length_m,
-        c: abs(N),
+        c: absolute(n, N),
         phase: 0.0,
     });
     bodies.push(Body {
         mass: p.mass_kg,
         inertia: 0.0,
-        angle: abs(N),
+        angle: absolute(n, N),
         com: bob,
     });
     let damping = p.damping_nms;
@@ -198,6 +172,25 @@ fn a_pendulum_on_a_held_arm_swings_at_the_simple_pendulum_period() {
     assert!((period - expected).abs() < 2e-3 * expected);
 }
 
+/// One classic RK4 step of h for q̈ = accel(q, q̇).
+fn rk4<const M: usize>(
+    q: &mut VecN<M>,
+    qd: &mut VecN<M>,
+    h: f64,
+    accel: impl Fn(&VecN<M>, &VecN<M>) -> VecN<M>,
+) {
+    let (q0, v0) = (*q, *qd);
+    let a1 = accel(&q0, &v0);
+    let (q2, v2) = (q0 + v0 * (0.5 * h), v0 + a1 * (0.5 * h));
+    let a2 = accel(&q2, &v2);
+    let (q3, v3) = (q0 + v2 * (0.5 * h), v0 + a2 * (0.5 * h));
+    let a3 = accel(&q3, &v3);
+    let (q4, v4) = (q0 + v3 * h, v0 + a3 * h);
+    let a4 = accel(&q4, &v4);
+    *q = q0 + (v0 + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
+    *qd = v0 + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+}
+
 /// Armlab's N-link model of a link cut in segments: k uniform rods of length L/k and mass m/k.
 fn segmented<const N: usize, const M: usize>(arm: &Arm<N>, k: usize) -> Arm<M> {
     assert_eq!(N * k, M);
@@ -254,15 +247,7 @@ fn flexible_gap<const N: usize, const M: usize>(
         plant.set_torque(&tau);
         plant.step(dt);
         for _ in 0..sub {
-            let a1 = accel(&q, &qd, &tau);
-            let (q2, v2) = (q + qd * (0.5 * h), qd + a1 * (0.5 * h));
-            let a2 = accel(&q2, &v2, &tau);
-            let (q3, v3) = (q + v2 * (0.5 * h), qd + a2 * (0.5 * h));
-            let a3 = accel(&q3, &v3, &tau);
-            let (q4, v4) = (q + v3 * h, qd + a3 * h);
-            let a4 = accel(&q4, &v4, &tau);
-            q += (qd + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
-            qd += (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+            rk4(&mut q, &mut qd, h, |q, v| accel(q, v, &tau));
         }
         let hid = plant.hidden();
         let inner: Vec<f64> = (0..M).filter(|s| s % k != 0).map(|s| q[s]).collect();
@@ -339,15 +324,7 @@ fn armature_gap<const N: usize>(arm: Arm<N>, j: [f64; N], substeps: usize) -> f6
         plant.set_torque(&tau);
         plant.step(dt);
         for _ in 0..sub {
-            let a1 = accel(&q, &qd, &tau);
-            let (q2, v2) = (q + qd * (0.5 * h), qd + a1 * (0.5 * h));
-            let a2 = accel(&q2, &v2, &tau);
-            let (q3, v3) = (q + v2 * (0.5 * h), qd + a2 * (0.5 * h));
-            let a3 = accel(&q3, &v3, &tau);
-            let (q4, v4) = (q + v3 * h, qd + a3 * h);
-            let a4 = accel(&q4, &v4, &tau);
-            q += (qd + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
-            qd += (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+            rk4(&mut q, &mut qd, h, |q, v| accel(q, v, &tau));
         }
         gap = gap.max((plant.q() - q).amax());
     }

@@ -304,3 +304,50 @@ fn a_structural_log_holds_the_hidden_states_its_metadata_lists() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_benchmarks_effects_are_the_shipped_scenarios() {
+    // `armlab bench` builds each effect from overrides; they must build the file's structure.
+    use armlab::bench::structural::{EFFECTS, scenario};
+    for (i, (name, _)) in EFFECTS.iter().enumerate() {
+        let shipped = common::load(&format!("{SUITE}/{name}.toml"));
+        let bench = scenario(i, 1.0);
+        assert_eq!(bench.structure::<2>(), shipped.structure::<2>(), "{name}");
+        assert_eq!(
+            bench.arm_spec::<2>().arm,
+            shipped.arm_spec::<2>().arm,
+            "{name}"
+        );
+    }
+}
+
+#[test]
+#[ignore = "runs the whole structural suite (about a minute on 2 cores); .ci/run runs it"]
+fn the_books_structural_table_is_what_the_robustness_command_prints() {
+    let o = armlab(&["robustness", "--dir", SUITE]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let printed: Vec<String> = common::stdout(&o)
+        .lines()
+        .filter(|l| l.starts_with('|'))
+        .map(String::from)
+        .collect();
+    let book = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/book/src/structural.md"),
+    )
+    .unwrap();
+    let start = book
+        .find("<!-- structural-table: armlab robustness --dir scenarios/structural -->")
+        .expect("the table's start marker");
+    let end = book
+        .find("<!-- end structural-table -->")
+        .expect("its end marker");
+    let shown: Vec<String> = book[start..end]
+        .lines()
+        .filter(|l| l.starts_with('|'))
+        .map(String::from)
+        .collect();
+    assert_eq!(
+        shown, printed,
+        "docs/book/src/structural.md's table is not what `armlab robustness --dir {SUITE}` prints"
+    );
+}

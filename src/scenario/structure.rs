@@ -171,6 +171,38 @@ pub struct ArmatureFile {
     pub gear_ratio: Vec<f64>,
 }
 
+/// The rotor keys that `[arm.flexible_joints]` and `[arm.backlash]` share.
+pub(crate) struct RotorKeys<'a> {
+    pub(crate) jm: &'a [f64],
+    pub(crate) n: &'a [f64],
+    pub(crate) jg: &'a Option<Vec<f64>>,
+    pub(crate) measure: Measure,
+}
+
+impl FlexibleJointsFile {
+    /// Its rotor keys.
+    pub(crate) fn rotor(&self) -> RotorKeys<'_> {
+        RotorKeys {
+            jm: &self.rotor_inertia_kgm2,
+            n: &self.gear_ratio,
+            jg: &self.gear_inertia_kgm2,
+            measure: self.measure,
+        }
+    }
+}
+
+impl BacklashFile {
+    /// Its rotor keys.
+    pub(crate) fn rotor(&self) -> RotorKeys<'_> {
+        RotorKeys {
+            jm: &self.rotor_inertia_kgm2,
+            n: &self.gear_ratio,
+            jg: &self.gear_inertia_kgm2,
+            measure: self.measure,
+        }
+    }
+}
+
 /// `v` as N values, or zeros when it was left out.
 fn or_zeros<const N: usize>(v: &[f64]) -> [f64; N] {
     std::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0))
@@ -189,34 +221,29 @@ impl Scenario {
     pub fn structure<const N: usize>(&self) -> Structure<N> {
         let a = &self.arm;
         let per = |v: &[f64]| Self::per_link::<N>(v);
+        let drive = |r: &RotorKeys<'_>, coupling| Drive {
+            rotor_inertia_kgm2: per(r.jm),
+            gear_ratio: per(r.n),
+            gear_inertia_kgm2: gear_inertia(r.jg, r.jm, r.n),
+            coupling,
+            measure: r.measure,
+        };
         let drive = if let Some(f) = &a.flexible_joints {
-            Some(Drive {
-                rotor_inertia_kgm2: per(&f.rotor_inertia_kgm2),
-                gear_ratio: per(&f.gear_ratio),
-                gear_inertia_kgm2: gear_inertia(
-                    &f.gear_inertia_kgm2,
-                    &f.rotor_inertia_kgm2,
-                    &f.gear_ratio,
-                ),
-                coupling: Coupling::Spring {
+            Some(drive(
+                &f.rotor(),
+                Coupling::Spring {
                     stiffness_nm_per_rad: per(&f.stiffness_nm_per_rad),
                     damping_nms: or_zeros(&f.damping_nms),
                 },
-                measure: f.measure,
-            })
+            ))
         } else {
-            a.backlash.as_ref().map(|b| Drive {
-                rotor_inertia_kgm2: per(&b.rotor_inertia_kgm2),
-                gear_ratio: per(&b.gear_ratio),
-                gear_inertia_kgm2: gear_inertia(
-                    &b.gear_inertia_kgm2,
-                    &b.rotor_inertia_kgm2,
-                    &b.gear_ratio,
-                ),
-                coupling: Coupling::Backlash {
-                    half_gap_rad: per(&b.half_gap_rad),
-                },
-                measure: b.measure,
+            a.backlash.as_ref().map(|b| {
+                drive(
+                    &b.rotor(),
+                    Coupling::Backlash {
+                        half_gap_rad: per(&b.half_gap_rad),
+                    },
+                )
             })
         };
         Structure {

@@ -175,3 +175,42 @@ pub fn sum_of(n: usize, ks: &[usize]) -> Vec<f64> {
     }
     c
 }
+
+/// The coefficients of link i's absolute angle, q_0 + … + q_i, among n coordinates whose first
+/// are the joint angles.
+pub fn absolute(n: usize, i: usize) -> Vec<f64> {
+    sum_of(n, &(0..=i).collect::<Vec<_>>())
+}
+
+/// The position of joint i of a planar chain of links (its proximal end), as a sum of arms.
+pub fn joint_at(links: &[armlab::arm::Link], n: usize, i: usize) -> Vec<Arm> {
+    (0..i)
+        .map(|j| Arm {
+            len: links[j].length_m,
+            c: absolute(n, j),
+            phase: 0.0,
+        })
+        .collect()
+}
+
+/// The rigid links of a planar chain as bodies, among n coordinates whose first are the joint
+/// angles (only the links' data is read: length, mass, centre of mass and inertia).
+pub fn chain_links(links: &[armlab::arm::Link], n: usize) -> Vec<Body> {
+    (0..links.len())
+        .map(|i| {
+            let l = &links[i];
+            let mut com = joint_at(links, n, i);
+            com.push(Arm {
+                len: l.com_m[0].hypot(l.com_m[1]),
+                c: absolute(n, i),
+                phase: l.com_m[1].atan2(l.com_m[0]),
+            });
+            Body {
+                mass: l.mass_kg,
+                inertia: l.inertia_kgm2,
+                angle: absolute(n, i),
+                com,
+            }
+        })
+        .collect()
+}

@@ -5,7 +5,7 @@
 use super::{Check, bad, non_negative};
 use crate::scenario::Scenario;
 use crate::scenario::schema::MassModel;
-use crate::scenario::structure::MAX_SEGMENTS;
+use crate::scenario::structure::{MAX_SEGMENTS, RotorKeys};
 
 /// An array of exactly `n` values at `key`, each passing `ok` (`what` says what it must be).
 fn per_link(key: &str, v: &[f64], n: usize, ok: fn(f64) -> bool, what: &str) -> Check {
@@ -39,7 +39,8 @@ fn non_neg(x: f64) -> bool {
 }
 
 /// The rotor keys shared by `[arm.flexible_joints]` and `[arm.backlash]`.
-fn rotor(table: &str, jm: &[f64], n: &[f64], jg: &Option<Vec<f64>>, links: usize) -> Check {
+fn rotor(table: &str, r: &RotorKeys<'_>, links: usize) -> Check {
+    let (jm, n, jg) = (r.jm, r.n, r.jg);
     per_link(
         &format!("{table}.rotor_inertia_kgm2"),
         jm,
@@ -92,13 +93,7 @@ pub(super) fn structure(sc: &Scenario) -> Check {
             non_neg,
             "a non-negative damping in N·m·s/rad",
         )?;
-        rotor(
-            t,
-            &f.rotor_inertia_kgm2,
-            &f.gear_ratio,
-            &f.gear_inertia_kgm2,
-            n,
-        )?;
+        rotor(t, &f.rotor(), n)?;
     }
     if let Some(b) = &a.backlash {
         let t = "arm.backlash";
@@ -109,13 +104,7 @@ pub(super) fn structure(sc: &Scenario) -> Check {
             |x| x > 0.0 && x < 0.5,
             "a dead band half-width in (0, 0.5) rad",
         )?;
-        rotor(
-            t,
-            &b.rotor_inertia_kgm2,
-            &b.gear_ratio,
-            &b.gear_inertia_kgm2,
-            n,
-        )?;
+        rotor(t, &b.rotor(), n)?;
     }
     if let Some(p) = &a.pendulum {
         if !(p.mass_kg > 0.0) {
