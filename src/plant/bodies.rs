@@ -225,8 +225,9 @@ impl<const N: usize> Builder<'_, N> {
         }
     }
 
-    /// The tool ball on `tool` at x = `at`, and the wall on a fixed body of its own (a wall on
-    /// the root would be a self-contact of the multibody, which rapier skips). Both carry `tag`.
+    /// The tool ball on `tool` at x = `at`, and the wall on a fixed body of its own (on the root
+    /// it would be a self-contact of the multibody, and the arm's self-contacts are disabled).
+    /// Both carry `tag`.
     fn colliders(&mut self, tool: rp::RigidBodyHandle, at: f64, tag: u128) -> Option<Colliders> {
         let c = self.spec.structure.contact?;
         let ground = self.world.bodies.insert(rp::RigidBodyBuilder::fixed());
@@ -457,6 +458,11 @@ impl<const N: usize> ArmBodies<N> {
         }
         if let (Some(p), Some(pend)) = (self.pendulum, s.pendulum) {
             mb.damping_mut()[p.dof] = pend.damping_nms;
+        }
+        // The links never touch each other (rapier enables a multibody's self-contacts by
+        // default); only the tool's ball has a collider today, so this guards future ones.
+        if self.colliders.is_some() {
+            mb.set_self_contacts_enabled(false);
         }
     }
 
