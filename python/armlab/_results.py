@@ -164,13 +164,13 @@ class BoardRow(Record):
     aggregates: Dict[str, Any]
     suites: Dict[str, float]
     p_improvement_over_ct: Dict[str, Any]
-    converged: List[int]
+    converged: Tuple[int, int]
     worst_regret: Dict[str, Any]
     worst_ratio_to_ct: Dict[str, Any]
     median_converge_s: Optional[float]
     peak_torque_nm: Optional[float]
     step_margin: Optional[Dict[str, Any]]
-    eta_insensitive: Optional[List[int]]
+    eta_insensitive: Optional[Tuple[int, int]]
     delay_margin: Optional[Dict[str, Any]]
     effects: Dict[str, Dict[str, Dict[str, Any]]]
 
@@ -206,6 +206,6 @@ class BenchmarkShard(Record):
 
     __slots__ = ()
     meta: Dict[str, Any]
-    shard: List[int]
+    shard: Tuple[int, int]
     runs: List[Dict[str, Any]]
     margins: List[Dict[str, Any]]

@@ -5,7 +5,7 @@ use crate::calls::{finish, registry_for, to_python};
 use crate::controller::Shared;
 use crate::errors::py_err;
 use crate::work::interruptible;
-use armlab::experiment::benchmark::{self, Entry, Protocol, entry};
+use armlab::experiment::benchmark::{self as bm, Entry, Protocol, entry};
 use armlab::output::files::{self, BENCHMARK_FILES, shard_file};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
@@ -61,18 +61,16 @@ pub fn benchmark<'py>(
     let par = shared.parallel();
     let which = shard.unwrap_or((0, 1));
     let out = interruptible(py, "armlab.benchmark", shared.stop(), || {
-        benchmark::run_shard(&protocol, &reg, &all, which, par)
+        bm::run_shard(&protocol, &reg, &all, which, par)
     })?;
     let out = finish(py, &shared, out)?;
     if shard.is_some() {
         if let Some(dir) = &out_dir {
-            let text = serde_json::to_string(&out).expect("a shard serialises") + "\n";
-            files::write_atomic(&dir.join(shard_file(which)), text.as_bytes())
-                .map_err(|e| py_err(py, armlab::Error::Run(e)))?;
+            files::write_shard(&out, dir).map_err(|e| py_err(py, armlab::Error::Run(e)))?;
         }
         return to_python(py, &out);
     }
-    let res = benchmark::results::merge(vec![out]).map_err(|e| py_err(py, e))?;
+    let res = bm::results::merge(vec![out]).map_err(|e| py_err(py, e))?;
     if let Some(dir) = &out_dir {
         files::write_benchmark(&res, dir).map_err(|e| py_err(py, armlab::Error::Run(e)))?;
     }
@@ -89,8 +87,8 @@ pub fn benchmark_merge<'py>(
     paths: Vec<PathBuf>,
     out_dir: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let shards = benchmark::results::read_shards(&paths).map_err(|e| py_err(py, e))?;
-    let res = benchmark::results::merge(shards).map_err(|e| py_err(py, e))?;
+    let shards = bm::results::read_shards(&paths).map_err(|e| py_err(py, e))?;
+    let res = bm::results::merge(shards).map_err(|e| py_err(py, e))?;
     if let Some(dir) = &out_dir {
         let names: Vec<String> = BENCHMARK_FILES.iter().map(|s| s.to_string()).collect();
         outputs(py, dir, &names)?;

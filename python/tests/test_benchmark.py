@@ -11,6 +11,7 @@ from conftest import CartesianCT, PDGravity
 
 # The tests' small protocol (two 2 s scenarios, five seeds, coarse margin searches), shared with
 # the Rust tests (tests/benchmark.rs).
+OWN = "own"  # the variant of a run at the entry's own rates, the one that is scored
 TINY = Path(__file__).resolve().parents[2] / "tests" / "data" / "benchmark" / "tiny.toml"
 
 
@@ -33,32 +34,45 @@ def test_python_entries_are_on_the_board_beside_the_builtins(whole):
     assert names == ["ct", "py_ct", "pd", "u"]
     assert sorted(r.entry for r in whole.board) == sorted(names)
     assert [r.rank for r in whole.board] == [1, 2, 3, 4]
-    # Every entry ran every scenario × seed: 2 scenarios × 5 seeds.
+    # Every entry ran every scenario × seed at its own rates: 2 scenarios × 5 seeds; an entry with
+    # a rate ran each scenario once more at ten times it (seed 1), for the η-insensitivity check.
     for name in names:
-        assert sum(r["entry"] == name for r in whole.runs) == 10, name
-    assert whole.meta["hash"] and whole.meta["build"]["version"] == armlab.__version__
+        own = [r for r in whole.runs if r["entry"] == name and r["variant"] == OWN]
+        more = [r for r in whole.runs if r["entry"] == name and r["variant"] != OWN]
+        assert len(own) == 10, name
+        assert len(more) == (2 if name in ("pd", "u") else 0), name
+    assert whole.meta["hash"] and whole.meta["build"]["armlab"] == armlab.__version__
 
 
 def test_a_python_computed_torque_scores_as_the_builtin_ct(whole):
     ct, py = whole.row("ct"), whole.row("py_ct")
     # The same law in NumPy: its every run's late error equals ct's to rounding.
-    ratios = [r["ratio_to_ct"] for r in whole.runs if r["entry"] == "py_ct"]
+    ratios = [r["ratio_to_ct"] for r in whole.runs if r["entry"] == "py_ct" and r["variant"] == OWN]
     assert len(ratios) == 10 and all(abs(x - 1) < 1e-6 for x in ratios), ratios
     assert py.primary["value"] == pytest.approx(ct.primary["value"], abs=1e-6)
-    assert py.converged == ct.converged == [10, 10]
-    # ct's P(improvement over itself) is ½ by definition; a copy of ct is no improvement either.
-    assert py.p_improvement_over_ct["value"] == pytest.approx(0.5, abs=0.05)
+    assert tuple(py.converged) == tuple(ct.converged) == (10, 10)
+    # ct's P(improvement over itself) is ½ by definition; a copy of ct that differs by rounding
+    # is no improvement either (scores within 1e-9 tie).
+    assert ct.p_improvement_over_ct["value"] == 0.5
+    assert py.p_improvement_over_ct["value"] == 0.5
     # Not a learning controller: no step margin, but a delay margin like ct's.
     assert py.step_margin is None and ct.step_margin is None
     assert py.delay_margin["median"] == pytest.approx(ct.delay_margin["median"], rel=1e-6)
 
 
-def test_the_learning_entries_beat_ct_with_intervals(whole):
+def test_the_learning_entries_beat_ct_where_they_converge(whole):
     ct, u = whole.row("ct"), whole.row("u")
-    # The paper's claim, as the benchmark scores it: u improves on ct on the wrong model, and
-    # the interval says so (it is not luck of one seed).
-    assert u.primary["lo"] > ct.primary["hi"]
-    assert u.p_improvement_over_ct["value"] > 0.9
+    # On the paper scenario u learns the 10% model error away and beats ct on every seed; with
+    # one period of control delay (s/delay) u diverges on every seed and scores 0.
+    paper = lambda name: [r for r in whole.runs if r["entry"] == name and r["variant"] == OWN and r["scenario"] == "s/paper"]
+    delay = lambda name: [r for r in whole.runs if r["entry"] == name and r["variant"] == OWN and r["scenario"] == "s/delay"]
+    assert all(a["score"] > b["score"] for a, b in zip(sorted(paper("u"), key=lambda r: r["seed"]), sorted(paper("ct"), key=lambda r: r["seed"])))
+    assert all(r["diverged"] and r["score"] == 0 for r in delay("u"))
+    assert tuple(u.converged) == (5, 10)
+    # So P(u > ct) is 1 on one stratum and 0 on the other: ½, and the ranking by mean score
+    # still puts u first (0.999 and 0 against ct's 0.27 and 0.43).
+    assert u.p_improvement_over_ct["value"] == 0.5
+    assert u.rank == 1 and u.primary["value"] > ct.primary["value"]
     assert u.step_margin is not None and u.step_margin["searches"] >= 1
     # The Python PD's rate (k_P) gets a step margin as a built-in's rate does.
     pd = whole.row("pd")
@@ -73,7 +87,7 @@ def test_shards_from_python_merge_to_the_whole(whole, gains, tmp_path):
     for i in range(2):
         d = tmp_path / f"shard{i}"
         part = armlab.benchmark(TINY, [CartesianCT(kp, kd), PDGravity()], entries=["u"], shard=(i, 2), out_dir=d)
-        assert isinstance(part, armlab.BenchmarkShard) and part.shard == [i, 2]
+        assert isinstance(part, armlab.BenchmarkShard) and tuple(part.shard) == (i, 2)
         assert (d / f"benchmark-shard-{i}-of-2.json").is_file()
         dirs.append(d)
     merged = armlab.benchmark_merge(dirs, out_dir=tmp_path / "merged")

@@ -61,6 +61,13 @@ pub fn write_benchmark(res: &crate::experiment::benchmark::Results, dir: &Path) 
     Ok(())
 }
 
+/// Write a benchmark shard's file (named by [`shard_file`]) into `dir` (which exists), atomically.
+pub fn write_shard(out: &crate::experiment::benchmark::ShardOutput, dir: &Path) -> anyhow::Result<()> {
+    let text = serde_json::to_string(out).expect("a shard serialises") + "\n";
+    let [i, n] = out.shard;
+    write_atomic(&dir.join(shard_file((i, n))), text.as_bytes())
+}
+
 /// A benchmark shard's file name, for shard `i` of `n`.
 pub fn shard_file((i, n): (usize, usize)) -> String {
     format!("benchmark-shard-{i}-of-{n}.json")

@@ -85,8 +85,7 @@ pub fn benchmark(reg: &Registry, a: &BenchmarkArgs) -> Result<()> {
     );
     if a.shard.is_some() {
         if let Some(dir) = &a.out_dir {
-            let text = serde_json::to_string(&out).expect("a shard serialises") + "\n";
-            output::files::write_atomic(&dir.join(shard_file(shard)), text.as_bytes())?;
+            output::files::write_shard(&out, dir)?;
         }
         return print(&format!(
             "shard {}/{}: {} runs, {} margin searches{}",

@@ -148,16 +148,21 @@ pub fn aggregates(strata: &Strata, samples: usize, confidence: f64, seed: u64) -
     }
 }
 
-/// P(X > Y) on one stratum: the chance that a run of X scores above a run of Y, ties counting
-/// half (the Mann–Whitney statistic over n·m pairs).
+/// Scores closer than this are a tie in P(X > Y): a score of 10⁻⁹ is a floor-regret factor of
+/// 1 + 7·10⁻⁹, so nearer scores differ by the rounding of two equal laws' arithmetic (a Python
+/// copy of ct against the built-in ct differs in the 16th digit), not by what the laws do.
+pub const TIE: f64 = 1e-9;
+
+/// P(X > Y) on one stratum: the chance that a run of X scores above a run of Y, ties (within
+/// [`TIE`]) counting half (the Mann–Whitney statistic over n·m pairs).
 fn p_greater(x: &[f64], y: &[f64]) -> f64 {
     let mut s = 0.0;
     for a in x {
         for b in y {
-            s += if a > b {
-                1.0
-            } else if a == b {
+            s += if (a - b).abs() <= TIE {
                 0.5
+            } else if a > b {
+                1.0
             } else {
                 0.0
             };
@@ -294,6 +299,12 @@ mod tests {
         let x: Strata = vec![vec![0.9, 0.8, 0.85], vec![0.7, 0.75, 0.72]];
         let y: Strata = vec![vec![0.1, 0.2, 0.15], vec![0.3, 0.25, 0.2]];
         assert_eq!(improvement(&x, &x, 500, 0.95, 3).value, 0.5);
+        // A copy that differs only by rounding is no improvement either way.
+        let rounded: Strata = x
+            .iter()
+            .map(|s| s.iter().map(|v| v + 1e-15).collect())
+            .collect();
+        assert_eq!(improvement(&rounded, &x, 500, 0.95, 3).value, 0.5);
         let p = improvement(&x, &y, 500, 0.95, 3);
         assert_eq!((p.value, p.lo, p.hi), (1.0, 1.0, 1.0));
         let q = improvement(&y, &x, 500, 0.95, 3);
