@@ -84,3 +84,8 @@ pub use error::{Error, Result};
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
+
+/// The Rust code blocks of the book's tour (docs/book/src/tour.md), run as doc-tests.
+#[cfg(doctest)]
+#[doc = include_str!("../docs/book/src/tour.md")]
+pub struct BookTourDoctests;

@@ -530,8 +530,9 @@ fn a_set_value_holding_a_newline_is_refused_not_cut_short() {
 
 #[test]
 fn the_readmes_example_scenario_validates_and_runs_every_controller() {
-    let readme = std::fs::read_to_string("README.md").unwrap();
-    let section = &readme[readme.find("### Writing a scenario").expect("the section")..];
+    // The example of the book's scenario tutorial (it was the README's before the book).
+    let readme = std::fs::read_to_string("docs/book/src/scenarios.md").unwrap();
+    let section = &readme[readme.find("## Writing a scenario").expect("the section")..];
     let start = section.find("```toml\n").expect("a TOML example") + "```toml\n".len();
     let text = &section[start..start + section[start..].find("```").unwrap()];
     assert!(!text.contains("base ="), "the example stands alone");
