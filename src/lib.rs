@@ -89,3 +89,8 @@ pub struct ReadmeDoctests;
 #[cfg(doctest)]
 #[doc = include_str!("../docs/book/src/tour.md")]
 pub struct BookTourDoctests;
+
+/// The Rust code blocks of the book's Rust tutorial (docs/book/src/tutorial-rust.md).
+#[cfg(doctest)]
+#[doc = include_str!("../docs/book/src/tutorial-rust.md")]
+pub struct BookRustTutorialDoctests;
