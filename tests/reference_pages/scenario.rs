@@ -183,7 +183,7 @@ impl Source {
             aliases: BTreeMap::new(),
         };
         let mut files = Vec::new();
-        walk(&super::root().join("src"), &mut files);
+        walk(&super::root().join("src"), "rs", &mut files);
         files.sort();
         for f in files {
             let text = std::fs::read_to_string(&f).unwrap();
@@ -261,12 +261,13 @@ impl Source {
     }
 }
 
-fn walk(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+/// Every file under `dir` whose name ends in `.ext`, in any folder below it.
+fn walk(dir: &Path, ext: &str, out: &mut Vec<std::path::PathBuf>) {
     for e in std::fs::read_dir(dir).unwrap() {
         let p = e.unwrap().path();
         if p.is_dir() {
-            walk(&p, out);
-        } else if p.extension().is_some_and(|x| x == "rs") {
+            walk(&p, ext, out);
+        } else if p.extension().is_some_and(|x| x == ext) {
             out.push(p);
         }
     }
@@ -662,7 +663,7 @@ fn tidy(expect: &str) -> String {
 /// The scenarios probed for ranges: the paper, then every shipped file, by name.
 fn bases(reg: &Registry) -> Vec<(String, Scenario, toml::Table)> {
     let mut files = Vec::new();
-    walk_toml(&super::root().join("scenarios"), &mut files);
+    walk(&super::root().join("scenarios"), "toml", &mut files);
     files.sort();
     let paper = Scenario::paper();
     let table = paper.to_table();
@@ -674,17 +675,6 @@ fn bases(reg: &Registry) -> Vec<(String, Scenario, toml::Table)> {
         }
     }
     out
-}
-
-fn walk_toml(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            walk_toml(&p, out);
-        } else if p.extension().is_some_and(|x| x == "toml") {
-            out.push(p);
-        }
-    }
 }
 
 /// The unit of a key: the doc's "in UNIT", else its suffix.
