@@ -56,7 +56,8 @@ def shell(code: str) -> str:
     for line in code.splitlines():
         if line.startswith("! "):
             cmd = line[2:]
-            out.append(f"if ( {cmd} ); then echo 'expected to fail, but succeeded: {cmd}' >&2; exit 1; fi")
+            shown = cmd.replace("'", "'\\''")
+            out += ["if (", cmd, f"); then echo 'expected to fail, but succeeded: {shown}' >&2; exit 1; fi"]
         else:
             out.append(line)
     return "\n".join(out) + "\n"
