@@ -9,8 +9,9 @@ pub fn page() -> String {
     let mut out = super::header("Command line", "clap's description of `armlab::cli::Cli`");
     out += &format!(
         "{}\n\nEvery command, with its arguments in the order `armlab help COMMAND` shows them. \
-         Exit codes: 0 on success, 2 for bad input (a bad scenario, flag or file), 1 for a run \
-         that failed.\n\n",
+         Exit codes: 0 on success, 2 for bad input (nothing is written), 1 for a failed run, \
+         128 + n after signal n (logs finalised), 141 when standard output is closed; \
+         [Failure behaviour](../failures.md) says what armlab does on every kind of fault.\n\n",
         cmd.get_about().map(|s| s.to_string()).unwrap_or_default()
     );
     out += "| command | what it does |\n|---|---|\n";
@@ -43,9 +44,13 @@ fn command(c: &Command, parent: &str) -> String {
     let long = c.get_long_about().map(|s| s.to_string());
     out += &format!("{}\n\n", long.unwrap_or_else(|| about(c)));
     let usage = c.clone().render_usage().to_string();
-    let usage = usage
-        .trim_start_matches("Usage: ")
-        .replacen(c.get_name(), &name, 1);
+    let usage = usage.trim_start_matches("Usage: ");
+    // clap names a built subcommand by its whole path already ("armlab run [OPTIONS]").
+    let usage = if usage.starts_with(&name) {
+        usage.to_string()
+    } else {
+        usage.replacen(c.get_name(), &name, 1)
+    };
     out += &format!("```text\n{usage}\n```\n\n");
     let args: Vec<&Arg> = c
         .get_arguments()
