@@ -3,11 +3,15 @@
 page that is not an external URL must name a file of the build, and its `#fragment` an `id` (or
 `name`) of that page. Exits 1 listing what is broken.
 
-    python3 docs/book/tools/check_links.py BUILT_BOOK_DIR
+    python3 docs/book/tools/check_links.py BUILT_BOOK_DIR [MARKDOWN_FILE...]
+
+Each MARKDOWN_FILE given too (the README, which links into the book's sources) must link only
+to files that exist beside it in the tree.
 """
 
 from __future__ import annotations
 
+import re
 import sys
 from html.parser import HTMLParser
 from pathlib import Path
@@ -38,8 +42,25 @@ def parse(path: Path) -> Page:
     return p
 
 
+def markdown_links(md: Path) -> list[str]:
+    """The relative links of a Markdown file (outside code blocks) whose target is missing."""
+    broken, code = [], False
+    for n, line in enumerate(md.read_text(encoding="utf-8").splitlines(), 1):
+        if line.startswith("```"):
+            code = not code
+        if code:
+            continue
+        for target in re.findall(r"\]\(([^)\s]+)\)", line):
+            url = urlsplit(target)
+            if url.scheme or url.netloc or not url.path:
+                continue
+            if not (md.parent / unquote(url.path)).exists():
+                broken.append(f"{md}:{n}: {target} (no such file)")
+    return broken
+
+
 def main() -> int:
-    if len(sys.argv) != 2:
+    if len(sys.argv) < 2:
         print(__doc__, file=sys.stderr)
         return 2
     root = Path(sys.argv[1]).resolve()
@@ -48,7 +69,7 @@ def main() -> int:
     if not pages:
         print(f"no HTML pages under {root}", file=sys.stderr)
         return 1
-    broken: list[str] = []
+    broken: list[str] = [b for md in sys.argv[2:] for b in markdown_links(Path(md))]
     checked = 0
     for path, page in pages.items():
         for link in page.links:
@@ -72,7 +93,8 @@ def main() -> int:
         for b in broken:
             print("  " + b, file=sys.stderr)
         return 1
-    print(f"{checked} relative links and anchors in {len(pages)} pages: all resolve")
+    extra = f", and every relative link of {', '.join(sys.argv[2:])}" if sys.argv[2:] else ""
+    print(f"{checked} relative links and anchors in {len(pages)} pages: all resolve{extra}")
     return 0
 
 
