@@ -4,13 +4,16 @@
 //! - `scenario.md`: every scenario key, from the serde types of the scenario (parsed with `syn`),
 //!   their defaults from the paper scenario and the controllers' tables, and their allowed range
 //!   as the validator itself states it when probed with a bad value;
-//! - `mcap.md`: every topic and field, from the field table of `src/log/fields.rs`.
+//! - `mcap.md`: every topic and field, from the field table of `src/log/fields.rs`;
+//! - `controllers.md`: every built-in controller, from its `ControllerSpec` in the registry.
 //!
 //! The test only reads the tree. To rewrite the pages after a change to the code, run
 //! `ARMLAB_WRITE_REFERENCE=1 cargo test --release --test reference_pages` (CI never sets it).
 
 #[path = "reference_pages/cli.rs"]
 mod cli;
+#[path = "reference_pages/controllers.rs"]
+mod controllers;
 #[path = "reference_pages/mcap.rs"]
 mod mcap;
 #[path = "reference_pages/scenario.rs"]
@@ -65,6 +68,7 @@ fn check(name: &str, text: &str) -> Option<String> {
 fn the_generated_reference_pages_match_the_code() {
     let pages = [
         ("cli.md", cli::page()),
+        ("controllers.md", controllers::page()),
         ("scenario.md", scenario::page()),
         ("mcap.md", mcap::page()),
     ];
