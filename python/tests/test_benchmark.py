@@ -55,9 +55,15 @@ def test_a_python_computed_torque_scores_as_the_builtin_ct(whole):
     # is no improvement either (scores within 1e-9 tie).
     assert ct.p_improvement_over_ct["value"] == 0.5
     assert py.p_improvement_over_ct["value"] == 0.5
-    # Not a learning controller: no step margin, but a delay margin like ct's.
+    # Not a learning controller: no step margin. A margin's runs "work" when they beat ct by more
+    # than rounding, so ct has no delay margin and its copy fails as it is on every scenario.
     assert py.step_margin is None and ct.step_margin is None
-    assert py.delay_margin["median"] == pytest.approx(ct.delay_margin["median"], rel=1e-6)
+    assert ct.delay_margin is None
+    assert py.delay_margin["median"] == 0 and py.delay_margin["fails_as_is"] == py.delay_margin["searches"] == 2
+    assert py.effects.keys() == ct.effects.keys() and py.effects
+    for family, bases in ct.effects.items():
+        for base, m in bases.items():
+            assert py.effects[family][base]["value"] == pytest.approx(m["value"], rel=1e-6), (family, base)
 
 
 def test_the_learning_entries_beat_ct_where_they_converge(whole):

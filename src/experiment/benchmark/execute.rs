@@ -175,6 +175,10 @@ enum Owner {
     Ct(CtKey),
 }
 
+/// How much lower than ct's a late error must be for a probe to work: more than rounding (a
+/// Python copy of ct "beat" the built-in by 4·10⁻¹⁸ m, 6·10⁻¹⁶ of the error).
+pub const BEATS: f64 = 1e-9;
+
 /// Run the margin units, round by round: a row each.
 pub fn margins(
     units: &[(usize, Unit)],
@@ -277,7 +281,7 @@ pub fn margins(
             let bar = ct_late[&ct_key(f, m)];
             f.search.record(Probe {
                 m,
-                works: e.is_some_and(|e| bar.is_none_or(|b| e < b)),
+                works: e.is_some_and(|e| bar.is_none_or(|b| e < b * (1.0 - BEATS))),
                 late_m: e,
                 ct_late_m: bar,
             });
