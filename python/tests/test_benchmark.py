@@ -60,10 +60,10 @@ def test_a_python_computed_torque_scores_as_the_builtin_ct(whole):
     assert py.step_margin is None and ct.step_margin is None
     assert ct.delay_margin is None
     assert py.delay_margin["median"] == 0 and py.delay_margin["fails_as_is"] == py.delay_margin["searches"] == 2
-    assert py.effects.keys() == ct.effects.keys() and py.effects
-    for family, bases in ct.effects.items():
-        for base, m in bases.items():
-            assert py.effects[family][base]["value"] == pytest.approx(m["value"], rel=1e-6), (family, base)
+    # Nor an effect margin: with the effect at its base magnitude the copy already fails (ties).
+    assert ct.effects == {}
+    assert sorted(py.effects) == ["noise_rad", "payload_kg"]
+    assert all(m["value"] is None for bases in py.effects.values() for m in bases.values())
 
 
 def test_the_learning_entries_beat_ct_where_they_converge(whole):
