@@ -13,10 +13,7 @@ fn walk(dir: &Path, root: &Path, exts: &[&str], out: &mut Vec<(String, PathBuf)>
     for p in entries {
         if p.is_dir() {
             walk(&p, root, exts, out);
-        } else if p
-            .extension()
-            .is_some_and(|x| exts.iter().any(|e| x == *e))
-        {
+        } else if p.extension().is_some_and(|x| exts.iter().any(|e| x == *e)) {
             let rel = p.strip_prefix(root).expect("under the root");
             let rel = rel
                 .components()
@@ -29,7 +26,9 @@ fn walk(dir: &Path, root: &Path, exts: &[&str], out: &mut Vec<(String, PathBuf)>
 
 /// The code of a constant `name` holding every file under `../folder` with one of `exts`.
 fn embed(folder: &str, exts: &[&str], name: &str, doc: &str) -> String {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(folder);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(folder);
     println!("cargo:rerun-if-changed={}", root.display());
     let mut files = Vec::new();
     walk(&root, &root, exts, &mut files);

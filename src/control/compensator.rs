@@ -203,8 +203,11 @@ impl<const N: usize> Compensator<N> {
     fn stable_bound(&self, g: &MatN<N>, g_true: &MatN<N>) -> f64 {
         let g_product = Self::g_product(g, g_true);
         let kd_t = self.cfg.loop_kd_t;
-        tight_bound(kd_t, g_product, self.net.jacobian_bound())
-            .max(tight_bound(kd_t, g_product, self.net.layer_input_norm2()))
+        tight_bound(kd_t, g_product, self.net.jacobian_bound()).max(tight_bound(
+            kd_t,
+            g_product,
+            self.net.layer_input_norm2(),
+        ))
     }
 
     /// The gain of the update in the loop at the pass whose Jacobian rows are `j_rows`

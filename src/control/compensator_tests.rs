@@ -337,7 +337,11 @@ fn the_stability_bound_caps_the_step_at_its_share_of_g_star_over_the_tight_bound
     probe.step(None, g, g, &des(0.0), false);
     let g2 = (g.transpose() * g).symmetric_eigenvalues().max();
     // (at least the same with every layer's inputs counted unscaled, eq. R1's sum).
-    let lambda = g2 * probe.net().jacobian_bound().max(probe.net().layer_input_norm2());
+    let lambda = g2
+        * probe
+            .net()
+            .jacobian_bound()
+            .max(probe.net().layer_input_norm2());
     let eta_max = 0.5 * stable_gain(0.9, 0) / lambda;
     let dw = one_step(&mut capped, g, 1.0, v);
     let mut plain = comp(RobustLaw::default(), 0.9);

@@ -49,7 +49,10 @@ pub const BENCHMARK_FILES: [&str; 3] = ["results.json", "leaderboard.md", "leade
 
 /// Write a whole benchmark's results.json, leaderboard.md and leaderboard.html into `dir`
 /// (which exists), each atomically.
-pub fn write_benchmark(res: &crate::experiment::benchmark::Results, dir: &Path) -> anyhow::Result<()> {
+pub fn write_benchmark(
+    res: &crate::experiment::benchmark::Results,
+    dir: &Path,
+) -> anyhow::Result<()> {
     let json = serde_json::to_string(res).expect("results serialise") + "\n";
     for (name, text) in [
         ("results.json", json),
@@ -62,7 +65,10 @@ pub fn write_benchmark(res: &crate::experiment::benchmark::Results, dir: &Path) 
 }
 
 /// Write a benchmark shard's file (named by [`shard_file`]) into `dir` (which exists), atomically.
-pub fn write_shard(out: &crate::experiment::benchmark::ShardOutput, dir: &Path) -> anyhow::Result<()> {
+pub fn write_shard(
+    out: &crate::experiment::benchmark::ShardOutput,
+    dir: &Path,
+) -> anyhow::Result<()> {
     let text = serde_json::to_string(out).expect("a shard serialises") + "\n";
     let [i, n] = out.shard;
     write_atomic(&dir.join(shard_file((i, n))), text.as_bytes())
