@@ -32,6 +32,7 @@ Usage: python3 scripts/bench_python.py [--repeat 3] [--duration 20] [--envs 64] 
 import argparse
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -267,16 +268,19 @@ def main():
         envs = [ArmEnv(sc) for _ in range(n)]
         for e in envs:
             e.reset()
+        # An action is each joint's torque as a fraction of its range (action_scale_nm).
+        scale = envs[0].action_scale_nm
         for k in range(instants):
-            act = taus[k]
+            act = taus[k] / scale
             for e in envs:
                 e.step(act)
 
     def vector(threads=0):
         venv = ArmVectorEnv(n, sc, threads=threads)
         venv.reset()
+        scale = venv.action_scale_nm
         for k in range(instants):
-            venv.step(np.broadcast_to(taus[k], (n, 2)))
+            venv.step(np.broadcast_to(taus[k] / scale, (n, 2)))
 
     env_rounds = {"ArmEnv": [], "ArmVectorEnv": [], "ArmVectorEnv_1_thread": []}
     for _ in range(a.repeat):
@@ -300,8 +304,22 @@ def main():
     sweep_steps_per_s = n * physics_steps / sweep_t
     vector_steps_per_s = n * physics_steps / env["ArmVectorEnv"]
     # (2) a batched NumPy ct through margins against the built-in ct, runs/s, on the suite.
-    suite = armlab.scenarios_dir() / "robustness"
+    # The robustness scenarios that run at this length (a payload event at 8 s needs longer), up
+    # to four, copied to a suite of their own.
     short = {"timing.duration_s": min(a.duration, 4.0)}
+    suite = os.path.join(tmp, "margins_suite")
+    os.makedirs(suite)
+    kept = 0
+    for f in sorted((armlab.scenarios_dir() / "robustness").glob("*.toml")):
+        try:
+            armlab.load_scenario(f, set=short)
+        except armlab.ScenarioError:
+            continue
+        with open(os.path.join(suite, f.name), "w") as g:
+            g.write(f'base = "{f.as_posix()}"\nname = "{f.stem}"\n')
+        kept += 1
+        if kept == 4:
+            break
     bct = BatchedNumpyCT(kp, kd)
     margins_runs = []
 
@@ -312,10 +330,10 @@ def main():
     margins_t, _ = best(margins, a.repeat)
     copies = os.path.join(tmp, "suite")
     os.makedirs(copies)
-    for f in sorted(suite.glob("*.toml")):
+    for f in sorted(Path(suite).glob("*.toml")):
         for c in range(8):
             with open(os.path.join(copies, f"{f.stem}_{c}.toml"), "w") as g:
-                g.write(f'base = "{f.as_posix()}"\nname = "{f.stem}_{c}"\nseed = {c + 1}\n')
+                g.write(f'base = "{f.resolve().as_posix()}"\nname = "{f.stem}_{c}"\nseed = {c + 1}\n')
     ct_rows = []
     ct_t, _ = best(lambda: ct_rows.append(len(armlab.robustness(copies, ["ct"], set=short))), a.repeat)
     margins_runs_per_s = margins_runs[-1] / margins_t
