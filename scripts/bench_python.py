@@ -268,12 +268,17 @@ def main():
         envs = [ArmEnv(sc) for _ in range(n)]
         for e in envs:
             e.reset()
-        # An action is each joint's torque as a fraction of its range (action_scale_nm).
+        # An action is each joint's torque as a fraction of its range (action_scale_nm), in the
+        # action space's float32: the open-loop replay drifts from ct's path by that rounding, and
+        # on long runs leaves the arm's reach (about 8 s on the paper scenario), when an episode
+        # ends and is reset, as the vector env's autoreset does.
         scale = envs[0].action_scale_nm
         for k in range(instants):
             act = taus[k] / scale
             for e in envs:
-                e.step(act)
+                _, _, term, trunc, _ = e.step(act)
+                if term or trunc:
+                    e.reset()
 
     def vector(threads=0):
         venv = ArmVectorEnv(n, sc, threads=threads)
