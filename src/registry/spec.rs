@@ -1,6 +1,9 @@
 //! The descriptor of one controller ([`ControllerSpec`]), and the two parts it may have: its own
 //! scenario table ([`TableSpec`]) and its learning rate ([`RateSpec`]).
 
+// Size: over the layout's 600 lines because the controller descriptor, its table and its rate
+// are kept in one file (every fact about a controller in one place); the number-of-links
+// abstraction of issue 30 (not done) will remove the `two`/`three` dispatch that makes it long.
 use super::batch::{BatchAnyLinks, BatchControl, BatchFn};
 use super::look::Pen;
 use crate::control::{Controller, ControllerId};

@@ -179,6 +179,9 @@ enum Owner {
 /// Python copy of ct "beat" the built-in by 4·10⁻¹⁸ m, 6·10⁻¹⁶ of the error).
 pub const BEATS: f64 = 1e-9;
 
+// Size: one round-based loop (propose every search's next probe, run the probes and their ct runs
+// as one batched set, record the verdicts) whose state is shared across the three steps; a split
+// would pass that state between functions without making any step simpler. Left as one.
 /// Run the margin units, round by round: a row each.
 pub fn margins(
     units: &[(usize, Unit)],

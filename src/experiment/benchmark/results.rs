@@ -476,6 +476,11 @@ fn worst(runs: &[&ScoredRun], value: impl Fn(&ScoredRun) -> Option<f64>) -> Wors
     }
 }
 
+// Size: `merge` is one pass that scores every run against its scenario's ct and reference
+// value, then builds each board row from those scored runs; the row's fields share the per-entry
+// strata it builds once. Split in a later change into `score_runs` and `board_row` (this file then
+// falls under the layout's size too); left whole here so that the committed board is re-scored by
+// the code that scored it.
 /// Merge and score: the results of a whole benchmark from its shards.
 pub fn merge(shards: Vec<ShardOutput>) -> Result<Results> {
     let whole = join(shards)?;
