@@ -51,14 +51,6 @@ impl Error {
             what: what.into(),
         }
     }
-
-    /// The message, for bad input; `None` for a run failure.
-    pub fn input_message(&self) -> Option<&str> {
-        match self {
-            Error::Input(m) => Some(m),
-            _ => None,
-        }
-    }
 }
 
 /// A result with the library's error.

@@ -49,7 +49,23 @@ fn compare_prints_one_row_per_controller_and_json_on_request() {
         "diverged",
         "steps_per_s",
     ] {
-        assert!(rows[0].get(key).is_some(), "missing {key}");
+        for (r, name) in rows.iter().zip(&names) {
+            assert!(r.get(key).is_some(), "row {name} lacks {key}");
+        }
+    }
+    // Every row is a finished, settled run of a 2 s scenario.
+    for (r, name) in rows.iter().zip(&names) {
+        assert_eq!(
+            r["diverged"],
+            serde_json::Value::Bool(false),
+            "{name} diverged"
+        );
+        let late = r["rms_error_late_m"].as_f64().unwrap();
+        assert!(
+            late.is_finite() && late > 0.0 && late < 0.05,
+            "{name}: {late} m"
+        );
+        assert!(r["peak_torque_nm"].as_f64().unwrap() > 0.0, "{name}");
     }
     // The late error of ct is far above the NN schemes' in the machine-readable output too.
     let late = |i: usize| rows[i]["rms_error_late_m"].as_f64().unwrap();
@@ -94,9 +110,16 @@ fn bad_input_exits_2_names_the_key_and_writes_nothing() {
         assert!(stderr(&o).contains(key), "{set}: {}", stderr(&o));
         assert!(!out.exists(), "{set} wrote a file");
     }
-    // An unknown scheme on the command line.
-    let o = armlab(&["run", "--scheme", "nope"]);
+    // An unknown scheme on the command line: exit 2, the name and the known names on stderr,
+    // no log written.
+    let o = armlab(&["run", "--scheme", "nope", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("nope"), "{e}");
+    for known in ["ct", "u", "xd", "adaptive"] {
+        assert!(e.contains(known), "the message should list {known}: {e}");
+    }
+    assert!(!out.exists(), "an unknown scheme wrote a file");
 }
 
 #[test]
@@ -140,17 +163,37 @@ fn same_scenario_and_seed_give_byte_identical_logs_and_inspect_reads_them() {
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     let o = armlab(&["inspect", a.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let text = stdout(&o);
-    for topic in [
-        "/arm/joint_state",
-        "/arm/cartesian",
-        "/controller",
-        "/events",
-        "/tf",
-        "/scene",
-    ] {
-        assert!(text.contains(topic), "inspect lacks {topic}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["problems"].as_array().unwrap().len(), 0, "{v}");
+    let count = |topic: &str| {
+        v["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["topic"] == topic)
+            .unwrap_or_else(|| panic!("inspect lacks {topic}: {v}"))["messages"]
+            .as_u64()
+            .unwrap()
+    };
+    // 1.5 s at a 10 ms control period: one state, Cartesian, controller and /tf message per
+    // control instant, and one scene.
+    let per_instant = count("/arm/joint_state");
+    println!("{per_instant} messages per per-instant topic");
+    assert!((150..=151).contains(&per_instant), "{per_instant}");
+    for topic in ["/arm/cartesian", "/controller", "/tf"] {
+        assert_eq!(count(topic), per_instant, "{topic}");
     }
+    assert_eq!(count("/scene"), 1);
+    let _ = count("/events");
+    let total: u64 = v["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["messages"].as_u64().unwrap())
+        .sum();
+    assert_eq!(v["messages"].as_u64(), Some(total));
+    let duration = v["duration_s"].as_f64().unwrap();
+    assert!((duration - 1.5).abs() < 0.02, "duration {duration} s");
 }
 
 #[test]

@@ -15,14 +15,8 @@ use armlab::plant::{
 use nalgebra::DVector;
 
 mod common;
+use common::arms::settings;
 use common::lagrange::{Arm as Term, Body, System, sum_of};
-
-fn settings(substeps: usize) -> RapierSettings {
-    RapierSettings {
-        substeps,
-        pgs_iterations: 1,
-    }
-}
 
 /// A drive on every joint with these rotor and gear parameters and a spring K with damping D.
 fn drive<const N: usize>(jm: f64, n: f64, jg: f64, k: f64, d: f64) -> Drive<N> {

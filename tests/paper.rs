@@ -49,14 +49,48 @@ fn the_claims_hold_with_the_other_sign_of_the_mass_error() {
 }
 
 #[test]
-fn phi_u_is_close_to_kp_times_phi_x() {
-    // The ideal outputs are related by Φ_u = K_P Φ_x (K_P = 100): the networks learn separately,
-    // so within a factor 2.
+fn phi_u_equals_kp_times_phi_x_once_the_networks_have_learned() {
+    // The ideal outputs are related by Φ_u = K_P Φ_x (K_P = 100). The two networks learn
+    // separately, so their transients differ (the whole run's RMS ratio is 0.89), but once they
+    // have learned the equality holds instant by instant: over the last second (100 control
+    // instants) ‖Φ_u − K_P Φ_x‖ / ‖Φ_u‖ measured 7.1e-5. Bound it at 1e-3.
     let rows = compare(&Scenario::paper(), reg().all()).unwrap();
     let phi = |s| by_scheme(&rows, s).rms_phi;
-    let ratio = phi("u") / phi("xd") / 100.0;
-    println!("Φ_u / (K_P Φ_x) = {ratio:.3}");
-    assert!((0.5..2.0).contains(&ratio), "Φ_u / (K_P Φ_x) = {ratio}");
+    println!(
+        "whole run: RMS Φ_u / (K_P RMS Φ_x) = {:.3}",
+        phi("u") / phi("xd") / 100.0
+    );
+    let last_second = |s: &str| {
+        let mut rec = armlab::sim::Recorder::<2>::default();
+        armlab::experiment::run_scenario(
+            &Scenario::paper(),
+            common::spec(s),
+            &mut [&mut rec],
+            None,
+        )
+        .unwrap();
+        let n = rec.records.len();
+        rec.records[n - n / 8..]
+            .iter()
+            .map(|r| r.cmd.phi)
+            .collect::<Vec<_>>()
+    };
+    let (u, x) = (last_second("u"), last_second("xd"));
+    assert_eq!((u.len(), x.len()), (100, 100));
+    let gap: f64 = u
+        .iter()
+        .zip(&x)
+        .map(|(a, b)| (a - b * 100.0).norm_squared())
+        .sum();
+    let size: f64 = u.iter().map(|a| a.norm_squared()).sum();
+    let rel = (gap / size).sqrt();
+    let rms = (size / 100.0).sqrt();
+    println!("last second: ‖Φ_u − K_P Φ_x‖ / ‖Φ_u‖ = {rel:.2e}, RMS ‖Φ_u‖ {rms:.3} m/s²");
+    assert!(
+        rms > 0.1,
+        "Φ_u should be well away from zero (measured 0.76 m/s²), got {rms}"
+    );
+    assert!(rel < 1e-3, "Φ_u and K_P Φ_x differ by {rel} of Φ_u");
 }
 
 #[test]

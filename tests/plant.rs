@@ -1,18 +1,12 @@
 //! The rapier plant proven against the analytic model, and the analytic model against physics.
 
 use armlab::arm::{Arm, VecN, paper_arm};
-use armlab::plant::{
-    AnalyticArm, ArmSpec, JointFriction, Payload, Plant, PlantView, RapierArm, RapierSettings,
-};
+use armlab::plant::{AnalyticArm, ArmSpec, JointFriction, Payload, Plant, PlantView, RapierArm};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-fn settings(substeps: usize) -> RapierSettings {
-    RapierSettings {
-        substeps,
-        pgs_iterations: 1,
-    }
-}
+mod common;
+use common::arms::{energy_drift, settings};
 
 /// Start pose of the open-loop runs: 0.4 rad from hanging straight down, elbow bent.
 const Q0: [f64; 2] = [-std::f64::consts::FRAC_PI_2 + 0.4, 0.5];
@@ -102,30 +96,17 @@ fn rapier_plant_matches_rk4_open_loop_and_gap_shrinks_with_substep() {
     assert!(g1_1 <= g1_2 && g4_1 <= g4_2);
 }
 
-/// Largest |E(t) − E(0)| over 10 s of free motion, and the peak kinetic energy, in J.
-///
-/// The arm is released 0.5 rad from hanging straight down: a swing of about 11 J of kinetic energy
-/// that stays away from the chaotic whirling of a double pendulum released from above.
-fn energy_drift(substeps: usize) -> (f64, f64) {
-    let arm = paper_arm();
-    let spec = ArmSpec::new(arm, VecN::<2>::new(-std::f64::consts::FRAC_PI_2 + 0.5, 0.3));
-    let mut plant = RapierArm::new(spec, settings(substeps));
-    let e0 = arm.energy(&plant.q(), &plant.qd());
-    let mut drift: f64 = 0.0;
-    let mut swing: f64 = 0.0;
-    for _ in 0..10_000 {
-        plant.step(1e-3);
-        let e = arm.energy(&plant.q(), &plant.qd());
-        drift = drift.max((e - e0).abs());
-        swing = swing.max(arm.kinetic_energy(&plant.q(), &plant.qd()));
-    }
-    (drift, swing)
+/// The paper's arm released 0.5 rad from hanging straight down: a swing of about 11 J of kinetic
+/// energy that stays away from the chaotic whirling of a double pendulum released from above.
+fn paper_drift(substeps: usize) -> (f64, f64) {
+    let q0 = VecN::<2>::new(-std::f64::consts::FRAC_PI_2 + 0.5, 0.3);
+    energy_drift(paper_arm(), q0, substeps)
 }
 
 #[test]
 fn free_swinging_energy_drift_is_small_and_shrinks_with_substep() {
-    let (d1, ke) = energy_drift(1);
-    let (d4, _) = energy_drift(4);
+    let (d1, ke) = paper_drift(1);
+    let (d4, _) = paper_drift(4);
     println!("peak kinetic energy {ke:.2} J, drift h=1ms {d1:.3e} J, h=0.25ms {d4:.3e} J");
     // Semi-implicit Euler in generalized coordinates is first order and not symplectic for this
     // coupled Hamiltonian, so energy drifts ∝ h: measured 0.3% of the peak kinetic energy at

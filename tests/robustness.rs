@@ -44,7 +44,7 @@ fn in_the_payload_step_scenarios_every_nn_scheme_ends_below_computed_torque() {
 #[test]
 fn the_payload_changes_the_plant_the_controller_sees() {
     // Computed torque alone must feel the payload: with 1 kg (42% of link 2's mass) its late error
-    // differs from the same run without the event by more than 50% (measured: 2.5×). (The 0.5 kg
+    // is more than twice that of the same run without the event (measured: 2.5×). (The 0.5 kg
     // payload partly cancels the model's +10% mass error, so it moves the error by only 18%.)
     let with = load("scenarios/robustness/payload_1p0.toml");
     let mut without = with.clone();
@@ -56,7 +56,10 @@ fn the_payload_changes_the_plant_the_controller_sees() {
         a * 1e3,
         b * 1e3
     );
-    assert!((a / b - 1.0).abs() > 0.5);
+    assert!(
+        a > 2.0 * b,
+        "with {a} m, without {b} m: expected at least 2×"
+    );
 }
 
 #[test]

@@ -7,20 +7,12 @@
 //! - armature: (D(q) + diag(J)) q̈ + h(q, q̇) = τ.
 
 use armlab::arm::{Arm, Link, MatN, VecN, inverse};
-use armlab::plant::{
-    ArmSpec, FlexibleLinks, Pendulum, Plant, PlantView, RapierArm, RapierSettings,
-};
+use armlab::plant::{ArmSpec, FlexibleLinks, Pendulum, Plant, PlantView, RapierArm};
 use nalgebra::DVector;
 
 mod common;
+use common::arms::settings;
 use common::lagrange::{Arm as Term, Body, Forces, System, sum_of};
-
-fn settings(substeps: usize) -> RapierSettings {
-    RapierSettings {
-        substeps,
-        pgs_iterations: 1,
-    }
-}
 
 /// A smooth torque that swings an arm about its hanging pose.
 fn torque<const N: usize>(t: f64) -> VecN<N> {

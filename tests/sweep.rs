@@ -103,14 +103,23 @@ fn a_diverging_case_is_reported_while_its_neighbours_complete() {
 
 #[test]
 fn every_shipped_sweep_loads() {
-    for f in [
-        "sweeps/eta.toml",
-        "sweeps/mass_error.toml",
-        "sweeps/baselines.toml",
-        "sweeps/paper_1000.toml",
+    // Each file's cases are the product of its axes and its controllers (every registered one
+    // when the file names none), each case a distinct (controller, values) pair.
+    let every = common::reg().all().len();
+    for (f, count) in [
+        ("sweeps/eta.toml", 13 * 4),
+        ("sweeps/mass_error.toml", 12 * every),
+        ("sweeps/baselines.toml", 16 * 2),
+        ("sweeps/paper_1000.toml", 1000),
     ] {
         let s = Sweep::load(Path::new(f), common::reg()).unwrap_or_else(|e| panic!("{e}"));
-        assert!(!s.cases.is_empty());
+        assert_eq!(s.cases.len(), count, "{f}");
+        let distinct: std::collections::BTreeSet<String> = s
+            .cases
+            .iter()
+            .map(|(c, _, _)| format!("{} {:?}", c.controller, c.values))
+            .collect();
+        assert_eq!(distinct.len(), count, "{f}: repeated cases");
     }
     // The timing sweep of the README: 200 seeded model draws × 5 controllers.
     let p = Sweep::load(Path::new("sweeps/paper_1000.toml"), common::reg()).unwrap();

@@ -2,45 +2,13 @@
 //! rapier plant against the model (acceleration, open loop, energy, friction, limits, payloads),
 //! with the tolerances derived as in tests/plant.rs, and the three-link scenario end to end.
 
-use armlab::arm::{Arm, Link, MatN, VecN};
-use armlab::plant::{
-    AnalyticArm, ArmSpec, JointFriction, Payload, Plant, PlantView, RapierArm, RapierSettings,
-};
+use armlab::arm::{Arm, MatN, VecN};
+use armlab::plant::{AnalyticArm, ArmSpec, JointFriction, Payload, Plant, PlantView, RapierArm};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 mod common;
-
-fn settings(substeps: usize) -> RapierSettings {
-    RapierSettings {
-        substeps,
-        pgs_iterations: 1,
-    }
-}
-
-/// The arm of scenarios/three_link.toml: point masses 1.5, 1.0, 1.0 kg on 0.5 m links.
-fn three_link_arm() -> Arm<3> {
-    Arm::point_masses([0.5; 3], [1.5, 1.0, 1.0], 9.81)
-}
-
-/// A three-link arm with offset centres of mass and inertias of their own, so that no term of
-/// D or h is zero by symmetry.
-fn general_arm() -> Arm<3> {
-    let link = |l: f64, m: f64, c: [f64; 2], i: f64| Link {
-        length_m: l,
-        mass_kg: m,
-        com_m: c,
-        inertia_kgm2: i,
-    };
-    Arm {
-        links: [
-            link(0.6, 2.0, [0.25, 0.03], 0.07),
-            link(0.5, 1.2, [0.3, -0.02], 0.03),
-            link(0.4, 0.7, [0.15, 0.01], 0.012),
-        ],
-        gravity_mps2: 9.81,
-    }
-}
+use common::arms::{energy_drift, general_arm, settings, three_link_arm};
 
 /// 2-D cross product z = a × b.
 fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -240,26 +208,16 @@ fn rapier_follows_the_combined_model_after_a_payload_at_the_tool_tip() {
     );
 }
 
-/// Largest |E(t) − E(0)| over 10 s of free motion and the peak kinetic energy, in J.
-fn energy_drift(substeps: usize) -> (f64, f64) {
-    let arm = three_link_arm();
+/// The free-swing drift of the three-link arm released 0.5 rad from hanging straight down.
+fn three_link_drift(substeps: usize) -> (f64, f64) {
     let q0 = VecN::<3>::new(-std::f64::consts::FRAC_PI_2 + 0.5, 0.3, -0.2);
-    let mut plant = RapierArm::new(ArmSpec::new(arm, q0), settings(substeps));
-    let e0 = arm.energy(&plant.q(), &plant.qd());
-    let (mut drift, mut swing): (f64, f64) = (0.0, 0.0);
-    for _ in 0..10_000 {
-        plant.step(1e-3);
-        let e = arm.energy(&plant.q(), &plant.qd());
-        drift = drift.max((e - e0).abs());
-        swing = swing.max(arm.kinetic_energy(&plant.q(), &plant.qd()));
-    }
-    (drift, swing)
+    energy_drift(three_link_arm(), q0, substeps)
 }
 
 #[test]
 fn free_swinging_energy_drift_is_small_and_shrinks_with_the_substep() {
-    let (d1, ke) = energy_drift(1);
-    let (d4, _) = energy_drift(4);
+    let (d1, ke) = three_link_drift(1);
+    let (d4, _) = three_link_drift(4);
     println!("peak kinetic energy {ke:.2} J, drift h=1ms {d1:.3e} J, h=0.25ms {d4:.3e} J");
     // The two-link bounds (tests/plant.rs): first-order drift, ≤ 1% of the peak kinetic energy at
     // h = 1 ms and ≤ 0.3% at 0.25 ms, shrinking ≥ 3× for 4× finer.

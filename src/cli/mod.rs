@@ -100,11 +100,6 @@ pub fn main_with(registry: Registry) -> ! {
     std::process::exit(exit_code(&result));
 }
 
-/// Carry out a parsed command line with the built-in controllers.
-pub fn execute(cli: Cli) -> Result<(), Error> {
-    execute_with(cli, &Registry::builtin())
-}
-
 /// Carry out a parsed command line with the controllers of `reg`.
 pub fn execute_with(cli: Cli, reg: &Registry) -> Result<(), Error> {
     use commands::*;

@@ -6,8 +6,8 @@
 //! serde types; unknown keys are refused) and [`validate`] (ranges and consistency, one
 //! function per section); [`build`] then makes the plant, the controller and the runner's
 //! settings. Errors name the file of a `base =` chain that set the offending key, with its line
-//! and column ([`origin`]), the key and what was expected. Files describe the paper's two-link
-//! arm (the model itself is N-link).
+//! and column ([`origin`]), the key and what was expected. A file describes an arm of any
+//! supported number of links ([`SUPPORTED_LINKS`]): N is the length of `arm.lengths_m`.
 //!
 //! Each controller's own table (`[controller.nn]`, `[controller.adaptive]`, …) is kept here as
 //! written; the controller's code in [`crate::registry`] reads and checks it, with its defaults.

@@ -2,6 +2,7 @@
 //! real binary.
 #![allow(dead_code)]
 
+pub mod arms;
 pub mod cases;
 pub mod lagrange;
 pub mod params;
