@@ -120,6 +120,17 @@ fn bad_input_exits_2_names_the_key_and_writes_nothing() {
         assert!(e.contains(known), "the message should list {known}: {e}");
     }
     assert!(!out.exists(), "an unknown scheme wrote a file");
+    // An unknown margins baseline, refused before any run.
+    let o = armlab(&[
+        "margins",
+        "--baseline",
+        "nope",
+        "--out-dir",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("nope"), "{}", stderr(&o));
+    assert!(!d.join("margins.json").exists());
 }
 
 #[test]

@@ -267,3 +267,82 @@ fn armlab_tune_reproduces_the_shipped_tuned_rates_and_margins_has_every_field() 
         }
     }
 }
+
+#[test]
+fn a_non_ct_baseline_moves_the_bar_and_the_ratio_but_not_the_runs() {
+    // The same scan against ct and against the oracle (the exact model: a lower bar). Every run
+    // is the same run, so the probes' errors agree bit for bit; the bar is the baseline's own late
+    // error, every verdict is `error < bar`, and the ratio to the baseline (own error / bar, the
+    // ratio column of `tune`'s objective) scales by exactly ct's bar over the oracle's.
+    use armlab::experiment::margins::margins_against;
+    use armlab::experiment::{Case, summarize_many};
+    let (sc, opts) = small();
+    let scan = |b: &str| {
+        margins_against(
+            &sc,
+            &specs(&["u"]),
+            common::spec(b),
+            &opts,
+            Parallel::default(),
+        )
+        .unwrap()
+    };
+    let (by_ct, by_oracle) = (scan("ct"), scan("oracle"));
+    let bars = summarize_many(
+        &[
+            Case::new(&sc[0], common::spec("ct")),
+            Case::new(&sc[0], common::spec("oracle")),
+        ],
+        Parallel::default(),
+    )
+    .unwrap();
+    let (bar_ct, bar_oracle) = (
+        bars[0].as_ref().unwrap().rms_error_late_m,
+        bars[1].as_ref().unwrap().rms_error_late_m,
+    );
+    println!("bars: ct {bar_ct:.3e} m, oracle {bar_oracle:.3e} m");
+    assert!(
+        bar_oracle < bar_ct / 2.0,
+        "the oracle should set a lower bar"
+    );
+    let (a, b) = (&by_ct[0], &by_oracle[0]);
+    assert_eq!((a.baseline.name(), b.baseline.name()), ("ct", "oracle"));
+    assert_eq!(a.baseline_rms_error_late_m, bar_ct);
+    assert_eq!(b.baseline_rms_error_late_m, bar_oracle);
+    for (r, bar) in [(a, bar_ct), (b, bar_oracle)] {
+        for p in &r.probes {
+            assert_eq!(p.works, !p.diverged && p.rms_error_late_m < bar, "{p:?}");
+        }
+    }
+    // The own-rate run is the same run; its ratio to the baseline scales as the bars do.
+    let own = a.rms_error_late_own_m.unwrap();
+    assert_eq!(b.rms_error_late_own_m, Some(own));
+    let (ratio_ct, ratio_oracle) = (own / bar_ct, own / bar_oracle);
+    assert!((ratio_oracle / ratio_ct - bar_ct / bar_oracle).abs() < 1e-12 * ratio_oracle);
+    // A probe at a rate both scans ran agrees bit for bit, and works against the oracle only if
+    // it works against ct: the oracle's working set is inside ct's.
+    for p in &b.probes {
+        if let Some(q) = a.probes.iter().find(|q| q.eta == p.eta) {
+            assert_eq!(p.rms_error_late_m.to_bits(), q.rms_error_late_m.to_bits());
+            assert!(
+                !p.works || q.works,
+                "η = {} works against the oracle only",
+                p.eta
+            );
+        }
+    }
+    // The table's bar column names the baseline and shows its error.
+    let t = armlab::output::markdown::margins_table(&by_oracle);
+    assert!(
+        t.lines()
+            .next()
+            .unwrap()
+            .contains("| oracle late RMS (mm) |"),
+        "{t}"
+    );
+    let row = t.lines().nth(2).unwrap();
+    assert!(
+        row.contains(&format!("| {:.3} |", bar_oracle * 1e3)),
+        "{row}"
+    );
+}

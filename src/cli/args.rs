@@ -399,6 +399,10 @@ pub struct MarginsArgs {
     /// The scan's grid.
     #[command(flatten)]
     pub grid: GridArgs,
+    /// The controller whose late error a rate must beat to work, run on each scenario at its own
+    /// settings (any registered controller).
+    #[arg(long, value_name = "NAME", default_value = "ct")]
+    pub baseline: String,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,

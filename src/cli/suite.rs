@@ -125,17 +125,17 @@ pub fn robustness(
     print(&exporter(json).robustness(&rows))
 }
 
-/// The margins scan of a suite on the grid of `opts`, with a progress bar, `batch` runs per
-/// rapier world per thread.
+/// The margins scan of a suite on the grid of `opts`, against `baseline`, with a progress bar,
+/// `batch` runs per rapier world per thread.
 pub(super) fn scan_margins(
     reg: &Registry,
     dir: &Path,
-    controllers: &[Arc<ControllerSpec>],
+    (controllers, baseline): (&[Arc<ControllerSpec>], &ControllerSpec),
     overrides: &[String],
     (batch, opts): (usize, MarginOptions),
 ) -> Result<(Vec<Margin>, MarginOptions)> {
     let scenarios = load_suite(dir, overrides, reg)?;
-    // ct once per scenario, then each pair at its own rate, its grid and about four refinement
+    // The baseline once per scenario, then each pair at its own rate, its grid and about four refinement
     // runs.
     let per_scenario: usize = controllers.iter().map(|s| opts.grid(s).len() + 5).sum();
     let bar = CaseBar::new(scenarios.len() * (1 + per_scenario));
@@ -147,7 +147,8 @@ pub(super) fn scan_margins(
         batch,
         ..Parallel::default()
     };
-    let m = crate::experiment::margins::margins(&scenarios, controllers, &opts, par);
+    let m =
+        crate::experiment::margins::margins_against(&scenarios, controllers, baseline, &opts, par);
     drop(bar);
     Ok((interrupted_or(m, "nothing was written")?, opts))
 }
@@ -156,7 +157,7 @@ pub(super) fn scan_margins(
 pub fn margins(
     reg: &Registry,
     dir: &Path,
-    controllers: &[Arc<ControllerSpec>],
+    controllers: (&[Arc<ControllerSpec>], &ControllerSpec),
     overrides: &[String],
     out_dir: Option<&Path>,
     scan: (usize, MarginOptions),
@@ -167,7 +168,7 @@ pub fn margins(
     }
     let (m, _) = scan_margins(reg, dir, controllers, overrides, scan)?;
     if let Some(d) = out_dir {
-        write_margins(&m, controllers, d)?;
+        write_margins(&m, controllers.0, d)?;
     }
     if json {
         print(&output::json::pretty(&m))
@@ -228,7 +229,9 @@ pub fn tune(reg: &Registry, suite: &Path, t: Tuning<'_>, json: bool) -> Result<(
         }
         None => None,
     };
-    let (m, opts) = scan_margins(reg, suite, t.controllers, t.overrides, (t.batch, t.grid))?;
+    let ct = crate::registry::ct::ct();
+    let on = (t.controllers, &ct);
+    let (m, opts) = scan_margins(reg, suite, on, t.overrides, (t.batch, t.grid))?;
     let first = load_suite(suite, t.overrides, reg)?.remove(0);
     let grids = opts.grids(t.controllers);
     let choices = crate::experiment::tune::tune(&m, &grids, t.objective, t.min_margin);
@@ -274,10 +277,11 @@ impl super::args::RobustnessArgs {
 impl super::args::MarginsArgs {
     /// `armlab margins` with these arguments.
     pub fn run(&self, reg: &Registry) -> Result<()> {
+        let baseline = reg.find(&self.baseline)?;
         margins(
             reg,
             &self.dir,
-            &reg.pick_learning(&self.schemes)?,
+            (&reg.pick_learning(&self.schemes)?, baseline.as_ref()),
             &self.suite_set.resolve()?,
             self.out_dir.as_deref(),
             (self.batch.size(), self.grid.options()),

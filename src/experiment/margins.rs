@@ -1,6 +1,7 @@
 //! Stability margins: for every learning controller (the four NN schemes; the baselines' γ and f
-//! take η's place) and every scenario of a suite, the interval of learning rates η that work (the run does not diverge and ends below computed torque's late error), the
-//! best error inside it, how far the scenario's own η sits from its top edge, and its regret: the
+//! take η's place) and every scenario of a suite, the interval of learning rates η that work (the
+//! run does not diverge and ends below a baseline's late error: computed torque's unless
+//! [`margins_against`] names another), the best error inside it, how far the scenario's own η sits from its top edge, and its regret: the
 //! late error at the own η over that best.
 //!
 //! A log grid is scanned first (every scheme and scenario at once, in parallel), then both edges
@@ -79,7 +80,7 @@ pub struct Probe {
     pub rms_error_late_m: f64,
     /// True when the run diverged.
     pub diverged: bool,
-    /// True when it did not diverge and ended below ct's late error.
+    /// True when it did not diverge and ended below the baseline's late error.
     pub works: bool,
 }
 
@@ -94,10 +95,18 @@ pub struct Margin {
     pub scenario: String,
     /// The scenario's own η for this scheme.
     pub eta_own: f64,
-    /// ct's late RMS error on the scenario, in m: the bar to beat (∞ when ct diverged; `null` in
-    /// JSON).
-    #[serde(with = "crate::sim::metrics::nan_as_null")]
-    pub ct_rms_error_late_m: f64,
+    /// The controller whose late error is the bar to beat (ct unless `--baseline` names another;
+    /// files written before the baseline was a parameter have none, and it was ct).
+    #[serde(default = "ct_id")]
+    pub baseline: ControllerId,
+    /// The baseline's late RMS error on the scenario, in m: the bar to beat (∞ when it diverged;
+    /// `null` in JSON). Its JSON key keeps its first name, `ct_rms_error_late_m`, whatever the
+    /// baseline.
+    #[serde(
+        rename = "ct_rms_error_late_m",
+        with = "crate::sim::metrics::nan_as_null"
+    )]
+    pub baseline_rms_error_late_m: f64,
     /// Lowest η of the working interval (the one holding `eta_own`, else the best one); `null`
     /// when no η works.
     pub eta_low: Option<f64>,
@@ -125,6 +134,11 @@ pub struct Margin {
     pub open_above: bool,
     /// Every run made, grid and refinement, sorted by η.
     pub probes: Vec<Probe>,
+}
+
+/// The default baseline's id, for margins files that predate the `baseline` field.
+fn ct_id() -> ControllerId {
+    ControllerId::new("ct")
 }
 
 /// The scenario with controller `c` at learning rate `eta`.
@@ -229,11 +243,24 @@ struct Edge {
     fails: f64,
 }
 
-/// The margins of every controller of `controllers` (each must learn) on every scenario; rows
-/// scenario by scenario.
+/// The margins of every controller of `controllers` (each must learn) on every scenario, against
+/// computed torque; rows scenario by scenario.
 pub fn margins(
     scenarios: &[Scenario],
     controllers: &[Arc<ControllerSpec>],
+    opts: &MarginOptions,
+    par: Parallel<'_>,
+) -> Result<Vec<Margin>> {
+    margins_against(scenarios, controllers, &ct::ct(), opts, par)
+}
+
+/// The margins of every controller of `controllers` (each must learn) on every scenario, a rate
+/// working when its run ends below `baseline`'s late error on that scenario (run at the
+/// scenario's own settings); rows scenario by scenario.
+pub fn margins_against(
+    scenarios: &[Scenario],
+    controllers: &[Arc<ControllerSpec>],
+    baseline: &ControllerSpec,
     opts: &MarginOptions,
     par: Parallel<'_>,
 ) -> Result<Vec<Margin>> {
@@ -247,9 +274,8 @@ pub fn margins(
     for r in controllers.iter().filter_map(|c| c.rate().map(|r| (c, r))) {
         r.1.check(r.0.name()).map_err(Error::Input)?;
     }
-    let ct = ct::ct();
-    let ct_cases: Vec<Case> = scenarios.iter().map(|sc| Case::new(sc, &ct)).collect();
-    let ct_late: Vec<f64> = summarize_many(&ct_cases, par)?
+    let bar_cases: Vec<Case> = scenarios.iter().map(|sc| Case::new(sc, baseline)).collect();
+    let bar: Vec<f64> = summarize_many(&bar_cases, par)?
         .into_iter()
         .map(|s| {
             let s = s.ok_or_else(|| Error::interrupted("a case did not run"))?;
@@ -264,13 +290,13 @@ pub fn margins(
         .flat_map(|i| controllers.iter().map(move |s| (i, s.as_ref())))
         .collect();
     // Each pair at its scenario's own rate, for the regret.
-    let own = probe_own(&pairs, scenarios, &ct_late, par)?;
+    let own = probe_own(&pairs, scenarios, &bar, par)?;
     let grid_jobs: Vec<(usize, f64)> = pairs
         .iter()
         .enumerate()
         .flat_map(|(p, &(_, s))| opts.grid(s).into_iter().map(move |e| (p, e)))
         .collect();
-    let grid = probe_all(&pairs, scenarios, &ct_late, &grid_jobs, par)?;
+    let grid = probe_all(&pairs, scenarios, &bar, &grid_jobs, par)?;
     let mut probes: Vec<Vec<Probe>> = Vec::with_capacity(pairs.len());
     let mut at = 0;
     for &(_, s) in &pairs {
@@ -319,7 +345,7 @@ pub fn margins(
             .iter()
             .map(|&k| (edges[k].pair, (edges[k].works * edges[k].fails).sqrt()))
             .collect();
-        let got = probe_all(&pairs, scenarios, &ct_late, &jobs, par)?;
+        let got = probe_all(&pairs, scenarios, &bar, &jobs, par)?;
         for (&k, pr) in open.iter().zip(got) {
             if pr.works {
                 edges[k].works = pr.eta;
@@ -336,7 +362,7 @@ pub fn margins(
             summarise(
                 &scenarios[i],
                 s,
-                (ct_late[i], own[p]),
+                (baseline.id(), bar[i], own[p]),
                 &probes[p],
                 main[p],
                 &edges,
@@ -372,7 +398,7 @@ fn choose(runs: &[(usize, usize)], g: &[Probe], own: f64) -> Option<(usize, usiz
 fn summarise(
     sc: &Scenario,
     s: &ControllerSpec,
-    (ct, at_own): (f64, Probe),
+    (baseline, bar, at_own): (ControllerId, f64, Probe),
     probes: &[Probe],
     main: Option<(usize, usize)>,
     edges: &[Edge],
@@ -410,7 +436,8 @@ fn summarise(
         controller: s.id(),
         scenario: sc.name.clone(),
         eta_own: own,
-        ct_rms_error_late_m: ct,
+        baseline,
+        baseline_rms_error_late_m: bar,
         eta_low: lo,
         eta_high: hi,
         eta_best: best.map(|b| b.eta),

@@ -103,7 +103,7 @@ pub fn ratio_at(m: &Margin, eta: f64) -> f64 {
             if p.diverged {
                 f64::INFINITY
             } else {
-                p.rms_error_late_m / m.ct_rms_error_late_m
+                p.rms_error_late_m / m.baseline_rms_error_late_m
             }
         })
         .unwrap_or(f64::INFINITY)
@@ -266,7 +266,9 @@ fn at_base_rate(margins: &[&Margin], objective: Objective) -> (f64, f64, String)
         .iter()
         .map(|m| match objective {
             Objective::Regret => m.regret,
-            _ => m.rms_error_late_own_m.map(|e| e / m.ct_rms_error_late_m),
+            _ => m
+                .rms_error_late_own_m
+                .map(|e| e / m.baseline_rms_error_late_m),
         })
         .map(|x| x.filter(|x| !x.is_nan()).unwrap_or(f64::INFINITY))
         .collect();
@@ -404,7 +406,8 @@ pub(crate) mod tests {
             controller: ControllerId::new("u"),
             scenario: scenario.into(),
             eta_own: 0.1,
-            ct_rms_error_late_m: 1.0,
+            baseline: ControllerId::new("ct"),
+            baseline_rms_error_late_m: 1.0,
             eta_low: None,
             eta_high: None,
             eta_best: None,

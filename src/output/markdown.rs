@@ -188,9 +188,10 @@ fn one_axis_table(out: &SweepOutput) -> String {
 /// The margins scan as a table: one row per scheme and scenario.
 pub fn margins_table(m: &[crate::experiment::margins::Margin]) -> String {
     let mut s = String::new();
+    let bar = m.first().map_or("ct", |r| r.baseline.name());
     let _ = writeln!(
         s,
-        "| scenario | scheme | own rate | working rate | best rate | best late RMS (mm) | ct late RMS (mm) | margin | regret |"
+        "| scenario | scheme | own rate | working rate | best rate | best late RMS (mm) | {bar} late RMS (mm) | margin | regret |"
     );
     let _ = writeln!(s, "|---|---|---:|---|---:|---:|---:|---:|---:|");
     let num = |x: Option<f64>| x.map(crate::text::short).unwrap_or_else(|| "—".into());
@@ -219,7 +220,7 @@ pub fn margins_table(m: &[crate::experiment::margins::Margin]) -> String {
             r.rms_error_late_best_m
                 .map(|x| format!("{:.4}", x * 1e3))
                 .unwrap_or_else(|| "—".into()),
-            r.ct_rms_error_late_m * 1e3,
+            r.baseline_rms_error_late_m * 1e3,
             r.margin
                 .map(|x| format!("{}×", crate::text::short(x)))
                 .unwrap_or_else(|| "—".into()),

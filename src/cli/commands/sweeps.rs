@@ -129,7 +129,9 @@ pub fn reproduce(
     let rows = interrupted_or(rows, "the logs written so far were finalised; no report")?;
     if let Some(suite) = margins_suite {
         let learning = reg.learning();
-        let (m, _) = scan_margins(reg, suite, &learning, &[], (0, MarginOptions::default()))?;
+        let ct = crate::registry::ct::ct();
+        let on = (learning.as_slice(), &ct);
+        let (m, _) = scan_margins(reg, suite, on, &[], (0, MarginOptions::default()))?;
         write_margins(&m, &learning, out_dir)?;
         let report = out_dir.join("report.md");
         let mut md = std::fs::read_to_string(&report)
