@@ -69,6 +69,7 @@ pub mod input;
 pub mod log;
 pub mod output;
 pub mod plant;
+pub mod platform;
 pub mod plot;
 pub mod registry;
 pub mod scenario;
