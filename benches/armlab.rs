@@ -75,7 +75,7 @@ fn plants(c: &mut Criterion) {
         let mut s = spec3;
         s.q0[0] += 0.05 * i as f64;
         let id = batch.insert(s);
-        batch.arm(id).set_torque(&hold3);
+        batch.arm(id).expect("inserted").set_torque(&hold3);
     }
     g.throughput(Throughput::Elements(32));
     g.bench_function("32 arms in one world", |b| b.iter(|| batch.step()));
@@ -106,7 +106,7 @@ fn batched_plant(c: &mut Criterion) {
         let mut batch = RapierBatch::new(WorldKey::new(settings, 1e-3, arm.gravity_mps2));
         for i in 0..arms {
             let id = batch.insert(spec(i));
-            batch.arm(id).set_torque(&hold(&spec(i)));
+            batch.arm(id).expect("inserted").set_torque(&hold(&spec(i)));
         }
         g.throughput(Throughput::Elements(arms as u64));
         g.bench_function(format!("{arms} arms in one world"), |b| {

@@ -8,7 +8,7 @@ use armlab::experiment::sweep::Sweep;
 use armlab::experiment::{Case, CaseResult, Parallel, run_many};
 use armlab::plant::{
     ArmSpec, JointFriction, Payload, Plant, PlantView, RapierArm, RapierBatch, RapierSettings,
-    WorldKey,
+    StaleArm, WorldKey,
 };
 use armlab::scenario::{LINKS, Scenario};
 use armlab::sim::{Record, Recorder, RunEvent, Sink, Summary};
@@ -81,6 +81,42 @@ fn drive(p: &mut dyn PlantView<2>, i: usize, k: usize) {
 }
 
 #[test]
+fn a_removed_arms_id_is_refused_and_never_reaches_the_arm_that_takes_its_slot() {
+    // Regression: ids were bare slot numbers, so an id kept after its arm left drove whichever
+    // arm took the slot next.
+    let key = WorldKey::new(RapierSettings::default(), 1e-3, paper_arm().gravity_mps2);
+    let mut batch = RapierBatch::<2>::new(key);
+    let old = batch.insert(spec(0));
+    batch.remove(old).unwrap();
+    let new = batch.insert(spec(1));
+    assert_ne!(old, new);
+    assert_eq!(batch.len(), 1);
+    assert_eq!(batch.arm(old).err(), Some(StaleArm(old)));
+    assert_eq!(batch.remove(old), Err(StaleArm(old)));
+    let message = StaleArm(old).to_string();
+    assert!(message.contains("not in this batch"), "{message}");
+    // The new arm is untouched: still one arm, at its start pose, and it falls as its twin alone.
+    assert_eq!(batch.len(), 1);
+    let mut alone = RapierArm::new(spec(1), RapierSettings::default());
+    assert_eq!(state_bits(&batch.arm(new).unwrap()), state_bits(&alone));
+    for _ in 0..50 {
+        batch.step();
+        alone.step(1e-3);
+    }
+    assert_eq!(state_bits(&batch.arm(new).unwrap()), state_bits(&alone));
+    // An id of another batch is refused too, though its slot and generation exist here.
+    let mut other = RapierBatch::<2>::new(key);
+    let foreign = other.insert(spec(2));
+    assert!(batch.arm(foreign).is_err());
+    assert_eq!(batch.remove(foreign), Err(StaleArm(foreign)));
+    assert!(other.arm(foreign).is_ok());
+    // Removing the new arm works once, then its id is stale as well.
+    batch.remove(new).unwrap();
+    assert!(batch.is_empty());
+    assert!(batch.arm(new).is_err());
+}
+
+#[test]
 fn arms_in_one_world_are_bit_identical_to_each_alone_as_others_leave_and_join() {
     let settings = RapierSettings::default();
     let key = WorldKey::new(settings, 1e-3, paper_arm().gravity_mps2);
@@ -97,32 +133,36 @@ fn arms_in_one_world_are_bit_identical_to_each_alone_as_others_leave_and_join() 
             for i in [1, 4] {
                 let at = arms.iter().position(|a| a.0 == i).unwrap();
                 let id = arms.remove(at).1;
-                batch.remove(id);
+                batch.remove(id).unwrap();
                 freed.push(id);
             }
             assert_eq!(batch.len(), 4);
         }
         if k == 1500 {
-            // Two new arms join the running world (reusing the freed slots) and start at t = 0.
+            // Two new arms join the running world (in the freed slots, under new generations) and
+            // start at t = 0; the freed ids stay refused.
             for i in [6, 7] {
                 let id = batch.insert(spec(i));
                 assert!(
-                    freed.contains(&id),
-                    "arm {i} took a new slot {id:?}, not a freed one"
+                    !freed.contains(&id),
+                    "arm {i} got a removed arm's id {id:?}"
                 );
                 arms.push((i, id, RapierArm::new(spec(i), settings)));
             }
             assert_eq!(batch.len(), 6);
+            for f in &freed {
+                assert!(batch.arm(*f).is_err(), "a removed id {f:?} reached an arm");
+            }
         }
         for (i, id, alone) in arms.iter_mut() {
-            drive(&mut batch.arm(*id), *i, k);
+            drive(&mut batch.arm(*id).unwrap(), *i, k);
             drive(alone, *i, k);
         }
         batch.step();
         for (i, id, alone) in arms.iter_mut() {
             alone.step(1e-3);
             assert_eq!(
-                state_bits(&batch.arm(*id)),
+                state_bits(&batch.arm(*id).unwrap()),
                 state_bits(alone),
                 "arm {i} differs from its twin after step {k}"
             );
@@ -132,7 +172,7 @@ fn arms_in_one_world_are_bit_identical_to_each_alone_as_others_leave_and_join() 
     assert_eq!(compared, 6 * 1000 + 4 * 500 + 6 * 1500);
     // The test drove real motion: the arms with limits reached them, and all moved.
     for (i, id, _) in arms.iter_mut() {
-        let q = batch.arm(*id).q();
+        let q = batch.arm(*id).unwrap().q();
         assert!(q.iter().all(|x| x.is_finite()), "arm {i}: {q}");
         assert!((q - spec(*i).q0).amax() > 0.05, "arm {i} barely moved");
     }

@@ -148,7 +148,7 @@ fn structural_arms_in_one_world_are_bit_identical_to_each_alone() {
     for k in 0..steps {
         for i in 0..n {
             if let Some(id) = ids[i] {
-                drive(&mut batch.arm(id), i, k);
+                drive(&mut batch.arm(id).unwrap(), i, k);
                 drive(&mut alone[i], i, k);
             }
         }
@@ -160,7 +160,7 @@ fn structural_arms_in_one_world_are_bit_identical_to_each_alone() {
         }
         // Arm 5 leaves half-way, and its slot is taken by a new arm 5 that starts over.
         if k == steps / 2 {
-            batch.remove(ids[5].take().unwrap());
+            batch.remove(ids[5].take().unwrap()).unwrap();
             ids[5] = Some(batch.insert(spec(5)));
             alone[5] = RapierArm::new(spec(5), settings);
         }
@@ -168,7 +168,7 @@ fn structural_arms_in_one_world_are_bit_identical_to_each_alone() {
             for i in 0..n {
                 let id = ids[i].unwrap();
                 assert_eq!(
-                    bits(&batch.arm(id)),
+                    bits(&batch.arm(id).unwrap()),
                     bits(&alone[i]),
                     "arm {i} ({:?}) at step {k}",
                     spec(i).structure.effect_names()

@@ -107,6 +107,10 @@ struct Episode<const N: usize> {
     draws: Vec<armlab::scenario::randomize::Draw>,
 }
 
+/// Why an episode's arm id is live: the episode holds the id its own insert returned and drops it
+/// when it removes the arm.
+const IN_WORLD: &str = "an episode's arm is in the world until the episode removes it";
+
 /// Arms in one rapier world, each its own episode.
 pub(crate) struct World<const N: usize> {
     batch: RapierBatch<N>,
@@ -119,13 +123,13 @@ impl<const N: usize> World<N> {
     /// Start local arm `j`'s episode on a fresh arm of `sc`: its first observation.
     fn start(&mut self, sc: &Sc, j: usize) {
         if let Some(id) = self.arms[j].take().and_then(|ep| ep.id) {
-            self.batch.remove(id);
+            self.batch.remove(id).expect(IN_WORLD);
         }
         let id = self.batch.insert(sc.arm_spec());
         let mut runner = Runner::new(&sc.run_config(ControllerId::intern("gym")));
         let traj = sc.trajectory();
         let open = match runner.poll(
-            &mut self.batch.arm(id),
+            &mut self.batch.arm(id).expect(IN_WORLD),
             &mut Outside,
             traj.as_ref(),
             &mut [],
@@ -167,7 +171,8 @@ impl<const N: usize> World<N> {
             out[j].stepped = true;
             let cmd = Command::torque(taus[j]);
             if let Poll::Done(End::Diverged(why)) =
-                ep.runner.act(&mut batch.arm(id), cmd, None, &mut [])
+                ep.runner
+                    .act(&mut batch.arm(id).expect(IN_WORLD), cmd, None, &mut [])
             {
                 ep.diverged = Some(why.to_string());
             }
@@ -176,7 +181,8 @@ impl<const N: usize> World<N> {
         while arms.iter().flatten().any(due) {
             for ep in arms.iter_mut().flatten().filter(|e| due(e)) {
                 let id = ep.id.expect("in the world");
-                ep.runner.before_physics_step(&mut batch.arm(id));
+                ep.runner
+                    .before_physics_step(&mut batch.arm(id).expect(IN_WORLD));
             }
             batch.step();
             for ep in arms.iter_mut().flatten().filter(|e| due(e)) {
@@ -189,10 +195,10 @@ impl<const N: usize> World<N> {
             }
             let ep = slot.as_mut().expect("stepped");
             let id = ep.id.expect("stepped in the world");
-            out[j] = ep.close(&mut batch.arm(id));
+            out[j] = ep.close(&mut batch.arm(id).expect(IN_WORLD));
             if ep.over {
-                ep.final_q = batch.arm(id).q();
-                batch.remove(id);
+                ep.final_q = batch.arm(id).expect(IN_WORLD).q();
+                batch.remove(id).expect(IN_WORLD);
                 ep.id = None;
             }
         }
@@ -213,7 +219,7 @@ impl<const N: usize> World<N> {
     fn true_q(&mut self, j: usize) -> Option<VecN<N>> {
         let ep = self.arms[j].as_ref()?;
         Some(match ep.id {
-            Some(id) => self.batch.arm(id).q(),
+            Some(id) => self.batch.arm(id).expect(IN_WORLD).q(),
             None => ep.final_q,
         })
     }

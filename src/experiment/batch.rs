@@ -227,7 +227,7 @@ fn lane<'c, const N: usize, S, F>(
         let stop = stopped().then_some(&STOPPED);
         for f in flights.iter_mut() {
             if let Poll::Control(open) = f.runner.poll(
-                &mut world.arm(f.arm),
+                &mut live(&mut world, f.arm),
                 f.controller.as_mut(),
                 f.traj.as_ref(),
                 &mut f.sinks.sinks(),
@@ -241,7 +241,7 @@ fn lane<'c, const N: usize, S, F>(
         while j < flights.len() {
             let f = &mut flights[j];
             let polled = f.runner.poll(
-                &mut world.arm(f.arm),
+                &mut live(&mut world, f.arm),
                 f.controller.as_mut(),
                 f.traj.as_ref(),
                 &mut f.sinks.sinks(),
@@ -250,7 +250,7 @@ fn lane<'c, const N: usize, S, F>(
             match polled {
                 Poll::Done(end) => {
                     let f = flights.swap_remove(j);
-                    world.remove(f.arm);
+                    world.remove(f.arm).expect(FLIGHT);
                     done(f.index, f.finish(end));
                 }
                 _ => j += 1,
@@ -260,7 +260,7 @@ fn lane<'c, const N: usize, S, F>(
             continue;
         }
         for f in flights.iter_mut() {
-            f.runner.before_physics_step(&mut world.arm(f.arm));
+            f.runner.before_physics_step(&mut live(&mut world, f.arm));
         }
         world.step();
         let share = started.elapsed().as_secs_f64() / flights.len() as f64;
@@ -269,6 +269,15 @@ fn lane<'c, const N: usize, S, F>(
             f.runner.after_physics_step();
         }
     }
+}
+
+/// Why a flight's arm is always in its world: a flight holds the id its own insert returned, and
+/// the arm leaves only when the flight ends.
+const FLIGHT: &str = "a flight's arm is in its world until the flight ends";
+
+/// The arm of a flight in flight.
+fn live<const N: usize>(world: &mut RapierBatch<N>, id: ArmId) -> crate::plant::BatchArm<'_, N> {
+    world.arm(id).expect(FLIGHT)
 }
 
 /// A stop flag that is set: what a lane hands its runners once it must stop.
@@ -337,7 +346,7 @@ fn answer<const N: usize, S: CaseSinks<N>>(
     }
     for f in flights.iter_mut() {
         let Some(open) = f.due.take() else { continue };
-        let mut arm = world.arm(f.arm);
+        let mut arm = live(world, f.arm);
         match f.command.take() {
             Some(cmd) => {
                 let failure = f.controller.failure();

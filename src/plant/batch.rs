@@ -21,13 +21,19 @@
 //! let b = batch.insert(spec([-0.5, 1.2]));
 //! let mut alone = RapierArm::new(spec([-0.5, 1.2]), RapierSettings::default());
 //! for _ in 0..200 {
-//!     batch.arm(a).set_torque(&VecN::<2>::new(1.0, 0.5));
+//!     batch.arm(a)?.set_torque(&VecN::<2>::new(1.0, 0.5));
 //!     batch.step();
 //!     alone.step(1e-3);
 //! }
 //! // Arm b, never driven, fell exactly as the same arm alone.
-//! assert_eq!(batch.arm(b).q(), alone.q());
-//! assert_eq!(batch.arm(b).time_s(), alone.time_s());
+//! assert_eq!(batch.arm(b)?.q(), alone.q());
+//! assert_eq!(batch.arm(b)?.time_s(), alone.time_s());
+//! // Once b has left, its id is refused, even after a new arm takes b's slot.
+//! batch.remove(b)?;
+//! let c = batch.insert(spec([0.1, 0.2]));
+//! assert!(batch.arm(b).is_err() && batch.remove(b).is_err());
+//! assert_eq!(batch.arm(c)?.q(), VecN::<2>::new(0.1, 0.2));
+//! # Ok::<(), armlab::plant::StaleArm>(())
 //! ```
 
 use super::bodies::{ArmBodies, SameArm};
@@ -85,9 +91,33 @@ impl WorldKey {
     }
 }
 
-/// Which arm of a [`RapierBatch`]; valid until that arm is removed (its slot is then reused).
+/// Which arm of a [`RapierBatch`]: its batch, its slot and the generation of the arm in that slot.
+/// Valid until that arm is removed; the slot is then reused by a later arm under a new generation,
+/// so a kept id is refused ([`StaleArm`]) and never reaches the arm that took its place.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct ArmId(usize);
+pub struct ArmId {
+    batch: u64,
+    slot: usize,
+    generation: u64,
+}
+
+/// An [`ArmId`] whose arm is not in the batch asked: removed, or of another batch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "arm {} (generation {}) is not in this batch: it was removed, or belongs to another batch",
+    .0.slot,
+    .0.generation
+)]
+pub struct StaleArm(pub ArmId);
+
+/// One slot of a batch: the arm in it, if any, and how many arms have left it.
+struct Slot<const N: usize> {
+    generation: u64,
+    arm: Option<ArmBodies<N>>,
+}
+
+/// The number of the next batch made, so that an id of one batch is refused by another.
+static NEXT_BATCH: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Many arms, each its own multibody, in one rapier world that steps them all at once.
 ///
@@ -99,8 +129,10 @@ pub struct ArmId(usize);
 pub struct RapierBatch<const N: usize> {
     world: rp::PhysicsWorld,
     key: WorldKey,
-    /// The arms, by slot; `None` is a free slot.
-    slots: Vec<Option<ArmBodies<N>>>,
+    /// This batch's number ([`ArmId`]s carry it).
+    batch: u64,
+    /// The arms, by slot; a slot with no arm is free.
+    slots: Vec<Slot<N>>,
     len: usize,
     /// The tag of the next arm's colliders: every arm gets its own, so that arms never touch.
     next_tag: u128,
@@ -112,6 +144,7 @@ impl<const N: usize> RapierBatch<N> {
         Self {
             world: new_world(key.settings(), key.gravity_mps2()),
             key,
+            batch: NEXT_BATCH.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             slots: Vec::new(),
             len: 0,
             next_tag: 0,
@@ -147,43 +180,69 @@ impl<const N: usize> RapierBatch<N> {
         let arm = ArmBodies::insert(&mut self.world, spec, self.next_tag);
         self.next_tag += 1;
         self.len += 1;
-        match self.slots.iter().position(Option::is_none) {
-            Some(i) => {
-                self.slots[i] = Some(arm);
-                ArmId(i)
-            }
+        let slot = match self.slots.iter().position(|s| s.arm.is_none()) {
+            Some(i) => i,
             None => {
-                self.slots.push(Some(arm));
-                ArmId(self.slots.len() - 1)
+                self.slots.push(Slot {
+                    generation: 0,
+                    arm: None,
+                });
+                self.slots.len() - 1
             }
+        };
+        self.slots[slot].arm = Some(arm);
+        ArmId {
+            batch: self.batch,
+            slot,
+            generation: self.slots[slot].generation,
+        }
+    }
+
+    /// The slot of `id`'s arm, if that arm is still in this batch.
+    fn live(&mut self, id: ArmId) -> Result<&mut Slot<N>, StaleArm> {
+        match self.slots.get_mut(id.slot) {
+            Some(s)
+                if id.batch == self.batch && s.generation == id.generation && s.arm.is_some() =>
+            {
+                Ok(s)
+            }
+            _ => Err(StaleArm(id)),
         }
     }
 
     /// Take an arm out of the world: its bodies and multibody are removed, and it costs nothing
-    /// from the next step on. Panics if `id` was already removed.
-    pub fn remove(&mut self, id: ArmId) {
-        let arm = self.slots[id.0].take().expect("the arm is in the batch");
+    /// from the next step on. An id already removed (or of another batch) is refused.
+    pub fn remove(&mut self, id: ArmId) -> Result<(), StaleArm> {
+        let slot = self.live(id)?;
+        let arm = slot.arm.take().ok_or(StaleArm(id))?;
+        slot.generation += 1;
         arm.remove(&mut self.world);
         self.len -= 1;
+        Ok(())
     }
 
-    /// One arm, to read and drive between steps. Panics if `id` was removed.
-    pub fn arm(&mut self, id: ArmId) -> BatchArm<'_, N> {
-        BatchArm {
-            world: &mut self.world,
-            arm: self.slots[id.0].as_mut().expect("the arm is in the batch"),
-        }
+    /// One arm, to read and drive between steps; an id removed (or of another batch) is refused.
+    pub fn arm(&mut self, id: ArmId) -> Result<BatchArm<'_, N>, StaleArm> {
+        let world = &mut self.world;
+        let slot = match self.slots.get_mut(id.slot) {
+            Some(s) if id.batch == self.batch && s.generation == id.generation => s,
+            _ => return Err(StaleArm(id)),
+        };
+        Ok(BatchArm {
+            world,
+            arm: slot.arm.as_mut().ok_or(StaleArm(id))?,
+        })
     }
 
     /// One physics step of the world's dt for every arm, each under the inputs it holds.
     pub fn step(&mut self) {
-        for arm in self.slots.iter().flatten() {
+        for arm in self.slots.iter().filter_map(|s| s.arm.as_ref()) {
             arm.load_inputs(&mut self.world);
         }
         let dt = self.key.dt_s();
         self.world.integration_parameters.dt = dt;
         self.world.step_with_events(&SameArm, &());
-        for arm in self.slots.iter_mut().flatten() {
+        for arm in self.slots.iter_mut().filter_map(|s| s.arm.as_mut()) {
             arm.time_s += dt;
         }
     }

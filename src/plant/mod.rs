@@ -14,7 +14,7 @@ pub mod rk4;
 mod state;
 pub mod structure;
 
-pub use batch::{ArmId, BatchArm, RapierBatch, WorldKey};
+pub use batch::{ArmId, BatchArm, RapierBatch, StaleArm, WorldKey};
 pub use hidden::{Hidden, HiddenKinds};
 pub use rapier::{RapierArm, RapierSettings};
 pub use rk4::{AnalyticArm, AnalyticPlantError};
