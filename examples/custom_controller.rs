@@ -91,7 +91,11 @@ impl Controller<2> for Smc {
             v: VecN::zeros(),
             singular: c.singular,
             param_l1: self.k_hat,
+            extra: armlab::control::Signals::NONE,
         }
+        // Its own signals, logged on /controller and drawn by `armlab plot`.
+        .with_signal("k_hat", self.k_hat)
+        .with_signal("slide_norm", n)
     }
 
     fn learning(&mut self) -> Option<&mut dyn Learning> {

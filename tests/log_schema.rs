@@ -114,6 +114,7 @@ fn every_schema_a_fresh_log_declares_is_one_foxglove_accepts_and_every_message_f
                     (1, Value::Number(_)) => true,
                     (1, Value::Array(a)) => a.iter().all(Value::is_number),
                     (8, Value::Bool(_)) | (9, Value::String(_)) => true,
+                    (9, Value::Array(a)) => a.iter().all(Value::is_string),
                     _ => false,
                 };
                 assert!(ok, "{topic}#{i}.{name}: {} for type {ty}", obj[name]);

@@ -73,6 +73,7 @@ impl Controller<2> for MyCt {
             v: v.unwrap_or(zero),
             singular: c.singular,
             param_l1: 0.0,
+            extra: armlab::control::Signals::NONE,
         }
     }
 }

@@ -367,6 +367,7 @@ fn commands<const N: usize>(
             v: v[i],
             singular: singular[i],
             param_l1: l1[i],
+            extra: armlab::control::Signals::NONE,
         })
         .collect())
 }

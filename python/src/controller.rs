@@ -231,6 +231,7 @@ fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Com
         v: zero("v")?,
         singular,
         param_l1,
+        extra: armlab::control::Signals::NONE,
     })
 }
 

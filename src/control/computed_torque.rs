@@ -128,6 +128,7 @@ impl<const N: usize> Controller<N> for CartesianController<N> {
             v: v.unwrap_or_else(VecN::zeros),
             singular: cart.singular,
             param_l1: self.nn.as_ref().map_or(0.0, |(_, nn)| nn.net().weight_l1()),
+            extra: super::Signals::NONE,
         }
     }
 

@@ -33,6 +33,7 @@ pub mod neural_fly;
 pub mod nn;
 pub mod reference;
 pub mod scheme;
+pub mod signals;
 pub mod step_law;
 
 pub use adaptive::{AdaptiveGains, SlotineLi};
@@ -41,6 +42,7 @@ pub use computed_torque::CartesianController;
 pub use id::ControllerId;
 pub use lewis::{LewisConfig, LewisNn};
 pub use scheme::NnScheme;
+pub use signals::{MAX_SIGNALS, Signals};
 
 use crate::arm::{MatN, VecN};
 use crate::trajectory::Desired;
@@ -78,6 +80,9 @@ pub struct Command<const N: usize> {
     /// Σ|w| of the parameters the controller adapts online (the network's weights, or Slotine–Li's
     /// Σ|â|), 0 for none; the runner stops a run whose parameters explode.
     pub param_l1: f64,
+    /// The controller's own named scalars, logged on `/controller` and plotted by `armlab plot`
+    /// (none for the paper's controllers); see [`Command::with_signal`].
+    pub extra: Signals,
 }
 
 impl<const N: usize> Command<N> {
@@ -98,7 +103,16 @@ impl<const N: usize> Command<N> {
             v: VecN::zeros(),
             singular,
             param_l1,
+            extra: Signals::NONE,
         }
+    }
+
+    /// This command with extra signal `name` set to `value` (logged and plotted beside the
+    /// paper's signals). A name known only at run time can be made `'static` once with
+    /// [`ControllerId::intern`]`(name).name()`.
+    pub fn with_signal(mut self, name: &'static str, value: f64) -> Self {
+        self.extra.set(name, value);
+        self
     }
 }
 

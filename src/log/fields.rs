@@ -20,6 +20,8 @@ pub enum Kind {
     Bool,
     /// A string.
     Text,
+    /// A list of strings (a protobuf `repeated string`).
+    Names,
 }
 
 /// One value of a message, borrowed from it.
@@ -33,6 +35,8 @@ pub enum Value<'a> {
     Bool(bool),
     /// A string.
     Text(&'a str),
+    /// A list of strings.
+    Names(&'a [&'static str]),
 }
 
 /// One field of a topic's messages, read from a message of type `M`.
@@ -191,6 +195,18 @@ impl<const N: usize> RecordTopics<N> {
                 kind: Kind::Number,
                 doc: "Σ|w| of the online-adapted parameters (NN weights, or Slotine–Li's â), 0 for none",
                 get: |r: &Record<N>| Value::Number(r.cmd.param_l1),
+            },
+            Field {
+                name: "extra_names",
+                kind: Kind::Names,
+                doc: "the names of the controller's own extra signals (empty for none)",
+                get: |r: &Record<N>| Value::Names(r.cmd.extra.name_slice()),
+            },
+            Field {
+                name: "extra",
+                kind: Kind::Vector,
+                doc: "the controller's extra signals, in the order of extra_names, in their own units",
+                get: |r: &Record<N>| Value::Vector(r.cmd.extra.values()),
             },
         ],
     };

@@ -76,6 +76,13 @@ pub fn encode<M>(buf: &mut Vec<u8>, fields: &[Field<M>], m: &M) {
                 varint(buf, s.len() as u64);
                 buf.extend_from_slice(s.as_bytes());
             }
+            Value::Names(names) => {
+                for s in names {
+                    key(buf, n, LEN);
+                    varint(buf, s.len() as u64);
+                    buf.extend_from_slice(s.as_bytes());
+                }
+            }
         }
     }
 }
@@ -87,6 +94,7 @@ fn type_of(kind: Kind) -> (Type, Label) {
         Kind::Vector => (Type::Double, Label::Repeated),
         Kind::Bool => (Type::Bool, Label::Optional),
         Kind::Text => (Type::String, Label::Optional),
+        Kind::Names => (Type::String, Label::Repeated),
     }
 }
 
@@ -183,6 +191,7 @@ enum Got {
     Vector(Vec<f64>),
     Bool(bool),
     Text(String),
+    Names(Vec<String>),
 }
 
 impl Got {
@@ -193,6 +202,7 @@ impl Got {
             Kind::Vector => Got::Vector(Vec::new()),
             Kind::Bool => Got::Bool(false),
             Kind::Text => Got::Text(String::new()),
+            Kind::Names => Got::Names(Vec::new()),
         }
     }
 
@@ -200,7 +210,7 @@ impl Got {
         match self {
             Got::Number(x) => x.is_finite(),
             Got::Vector(v) => v.iter().all(|x| x.is_finite()),
-            Got::Bool(_) | Got::Text(_) => true,
+            Got::Bool(_) | Got::Text(_) | Got::Names(_) => true,
         }
     }
 
@@ -210,6 +220,7 @@ impl Got {
             Got::Vector(v) => Json::from(v),
             Got::Bool(b) => Json::Bool(b),
             Got::Text(s) => Json::String(s),
+            Got::Names(v) => Json::from(v),
         }
     }
 }
@@ -236,6 +247,11 @@ fn read_value(w: &mut Wire<'_>, wire: u8, kind: Kind, into: &mut Got) -> anyhow:
             *s = std::str::from_utf8(w.take(n)?)
                 .context("a string that is not UTF-8")?
                 .to_string();
+        }
+        (Kind::Names, LEN, Got::Names(v)) => {
+            let n = w.varint()?;
+            let s = std::str::from_utf8(w.take(n)?).context("a string that is not UTF-8")?;
+            v.push(s.to_string());
         }
         (kind, wire, _) => bail!("wire type {wire} for a {kind:?} field"),
     }

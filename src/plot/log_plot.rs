@@ -1,4 +1,5 @@
-//! Plotting one MCAP log from the file alone: desired and actual path, and ‖E‖ against time.
+//! Plotting one MCAP log from the file alone: desired and actual path, ‖E‖ against time, and the
+//! controller's own extra signals when it logged any.
 
 use super::chart::{Chart, Panel, Series};
 use super::draw::render;
@@ -99,6 +100,10 @@ pub fn plot_log(mcap: &Path, out: &Path) -> anyhow::Result<()> {
         _ => String::new(),
     };
     let mut panels = vec![path, e];
+    if info.channel(crate::log::topics::CONTROLLER).is_some() {
+        let ctl = crate::log::read_topic(mcap, crate::log::topics::CONTROLLER)?;
+        panels.extend(extra_panel(&ctl));
+    }
     // A structural arm's log gets the arm view beside them.
     if let Some(view) = super::structure::arm_view_of(mcap, &des, &act)? {
         panels.push(view);
@@ -113,6 +118,44 @@ pub fn plot_log(mcap: &Path, out: &Path) -> anyhow::Result<()> {
         panels,
     };
     render(&chart, out)
+}
+
+/// The controller's extra signals (`/controller`'s `extra_names` and `extra`) against time, one
+/// line per name; `None` when no message carries one.
+fn extra_panel(ctl: &[serde_json::Value]) -> Option<Panel> {
+    let mut lines: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for m in ctl {
+        let t = m.get("t").and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+        let names = m.get("extra_names").and_then(|v| v.as_array());
+        let values = m.get("extra").and_then(|v| v.as_array());
+        let (Some(names), Some(values)) = (names, values) else {
+            continue;
+        };
+        for (name, value) in names.iter().zip(values) {
+            let (Some(name), Some(v)) = (name.as_str(), value.as_f64()) else {
+                continue;
+            };
+            match lines.iter_mut().find(|(n, _)| n == name) {
+                Some((_, pts)) => pts.push((t, v)),
+                None => lines.push((name.to_string(), vec![(t, v)])),
+            }
+        }
+    }
+    if lines.is_empty() {
+        return None;
+    }
+    let mut panel = Panel::new(
+        "the controller's extra signals",
+        "time t (s)",
+        "value (own units)",
+    );
+    for (k, (name, pts)) in lines.into_iter().enumerate() {
+        let pen = Pen::line(EVENT_COLORS[k % EVENT_COLORS.len()], 2, Dash::Solid);
+        panel
+            .series
+            .push(Series::new(format!("extra: {name}"), thin(pts, 4000), pen));
+    }
+    Some(panel)
 }
 
 /// A vertical line on the error panel at the time of every event, spanning the error's range;

@@ -428,7 +428,7 @@ impl<const N: usize> Runner<N> {
                 self.sink_error.get_or_insert(err);
             }
         }
-        let why = match failure {
+        let why = match failure.or_else(|| cmd.extra.problem()) {
             Some(message) => Some(Divergence::ControllerFailed { message }),
             None => divergence(&q, &qd, &cmd, rec.e_norm, self.cfg.max_error_m),
         };
