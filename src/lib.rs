@@ -10,6 +10,12 @@
 //! user's, described in one value), [`experiment`] (many runs: sweeps, robustness, margins,
 //! claims), [`log`] (MCAP), [`output`] and [`plot`], and the [`cli`].
 //!
+//! Cargo features (all on by default): `cli` (the command line and the binary; turns on the other
+//! two), `live` (the live Foxglove server, `log::live`) and `plots` (`plot`, `output::report`,
+//! `output::reproduce`). A library dependency that needs none of them uses
+//! `default-features = false` and builds without clap, indicatif, signal-hook, tungstenite and
+//! plotters.
+//!
 //! ```
 //! use armlab::{experiment, registry::Registry, scenario::Scenario};
 //! let mut sc = Scenario::paper();
@@ -60,6 +66,7 @@ macro_rules! with_links {
 
 pub mod arm;
 pub mod bench;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod control;
 pub mod error;
@@ -70,6 +77,7 @@ pub mod log;
 pub mod output;
 pub mod plant;
 pub mod platform;
+#[cfg(feature = "plots")]
 pub mod plot;
 pub mod registry;
 pub mod scenario;

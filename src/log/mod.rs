@@ -43,6 +43,7 @@ pub mod encode;
 pub mod fields;
 pub mod file;
 pub mod foxglove;
+#[cfg(feature = "live")]
 pub mod live;
 pub mod message;
 pub mod proto;

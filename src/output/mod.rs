@@ -12,7 +12,9 @@ pub mod json;
 pub mod leaderboard;
 pub mod leaderboard_html;
 pub mod markdown;
+#[cfg(feature = "plots")]
 pub mod report;
+#[cfg(feature = "plots")]
 pub mod reproduce;
 
 pub use self::csv::Csv;
