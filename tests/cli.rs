@@ -42,6 +42,30 @@ fn compare_prints_one_row_per_controller_and_json_on_request() {
     let rows = v.as_array().unwrap();
     let listed: Vec<&str> = rows.iter().map(|r| r["scheme"].as_str().unwrap()).collect();
     assert_eq!(listed, names);
+    // `--controllers` picks and orders them; `--schemes`, its old name, does the same.
+    let picked = |flag: &str| {
+        let o = armlab(&[
+            "compare",
+            "--json",
+            flag,
+            "xd,ct",
+            "--set",
+            "timing.duration_s=2.0",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let rows = v.as_array().unwrap().clone();
+        assert_eq!(rows.len(), 2);
+        assert_eq!(
+            (rows[0]["scheme"].as_str(), rows[1]["scheme"].as_str()),
+            (Some("xd"), Some("ct"))
+        );
+        rows
+    };
+    let (new, old) = (picked("--controllers"), picked("--schemes"));
+    for (n, o) in new.iter().zip(&old) {
+        assert_eq!(n["rms_error_late_m"], o["rms_error_late_m"]);
+    }
     for key in [
         "rms_error_late_m",
         "converge_time_s",
@@ -159,10 +183,11 @@ fn validate_accepts_every_shipped_scenario() {
 fn same_scenario_and_seed_give_byte_identical_logs_and_inspect_reads_them() {
     let d = tmp("ident");
     let (a, b) = (d.join("a.mcap"), d.join("b.mcap"));
-    for p in [&a, &b] {
+    // `--scheme` is the old name of `--controller`, and still works.
+    for (p, flag) in [(&a, "--controller"), (&b, "--scheme")] {
         let o = armlab(&[
             "run",
-            "--scheme",
+            flag,
             "force",
             "--set",
             "timing.duration_s=1.5",

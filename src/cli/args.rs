@@ -163,7 +163,7 @@ pub enum Command {
         scenario: ScenarioArgs,
         /// Controller: ct, tau, force, u, xd, oracle, adaptive, lewis or any other registered
         /// one (`armlab controllers` lists them; default: the scenario's).
-        #[arg(long)]
+        #[arg(long = "controller", visible_alias = "scheme", value_name = "NAME")]
         scheme: Option<String>,
         /// Write the MCAP log here.
         #[arg(long)]
@@ -184,7 +184,12 @@ pub enum Command {
         #[command(flatten)]
         scenario: ScenarioArgs,
         /// Controllers to run, in this order (default: every registered controller).
-        #[arg(long, value_delimiter = ',')]
+        #[arg(
+            long = "controllers",
+            visible_alias = "schemes",
+            value_delimiter = ',',
+            value_name = "NAMES"
+        )]
         schemes: Vec<String>,
         /// Write one MCAP log per controller into this directory.
         #[arg(long)]
@@ -276,7 +281,12 @@ pub enum Command {
         #[arg(long)]
         no_logs: bool,
         /// Controllers to run, in this order (default: every registered controller).
-        #[arg(long, value_delimiter = ',')]
+        #[arg(
+            long = "controllers",
+            visible_alias = "schemes",
+            value_delimiter = ',',
+            value_name = "NAMES"
+        )]
         schemes: Vec<String>,
         /// Also scan the stability margins of this suite (e.g. scenarios/robustness) and add their
         /// heatmap to the report; takes minutes.
@@ -385,7 +395,12 @@ pub struct MarginsArgs {
     pub dir: PathBuf,
     /// Controllers to scan (default: every one that learns: the four NN schemes, adaptive,
     /// lewis, and any other registered controller with a learning rate).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(
+        long = "controllers",
+        visible_alias = "schemes",
+        value_delimiter = ',',
+        value_name = "NAMES"
+    )]
     pub schemes: Vec<String>,
     /// Settings for every scenario of the suite.
     #[command(flatten)]
@@ -422,7 +437,12 @@ pub struct TuneArgs {
     #[arg(long, default_value_t = 2.0, value_parser = parse_factor)]
     pub min_margin: f64,
     /// Controllers to tune (default: every one that learns).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(
+        long = "controllers",
+        visible_alias = "schemes",
+        value_delimiter = ',',
+        value_name = "NAMES"
+    )]
     pub schemes: Vec<String>,
     /// Settings for every scenario of the suite.
     #[command(flatten)]
@@ -452,7 +472,12 @@ pub struct RobustnessArgs {
     #[arg(long, default_value = super::suite::DEFAULT_SUITE)]
     pub dir: PathBuf,
     /// Controllers to run, in this order (default: every registered controller).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(
+        long = "controllers",
+        visible_alias = "schemes",
+        value_delimiter = ',',
+        value_name = "NAMES"
+    )]
     pub schemes: Vec<String>,
     /// Settings for every scenario of the suite.
     #[command(flatten)]
