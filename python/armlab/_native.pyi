@@ -18,6 +18,7 @@ __all__ = [
     "observation_bounds",
     "load_scenario",
     "scenario_files",
+    "benchmark_files",
     "_scenario_from_toml",
     "run",
     "compare",
@@ -26,6 +27,8 @@ __all__ = [
     "tune",
     "sweep",
     "_panic_for_tests",
+    "benchmark",
+    "benchmark_merge",
     "builtin_controllers",
     "draw_arm",
     "LINKS",
@@ -208,6 +211,7 @@ class VecEnv:
 
 def load_scenario(path: Optional[str] = None, overrides: Sequence[str] = ...) -> Scenario: ...
 def scenario_files() -> list[Tuple[str, str]]: ...
+def benchmark_files() -> list[Tuple[str, str]]: ...
 def _scenario_from_toml(text: str, file: Optional[str] = None) -> Scenario: ...
 def run(scenario: Scenario, controller: Any, out: Optional[str] = None) -> Run: ...
 def compare(scenario: Scenario, controllers: Optional[list[Any]] = None) -> list[dict[str, Any]]: ...
@@ -228,6 +232,15 @@ def tune(
     min_margin: float = 2.0,
 ) -> list[dict[str, Any]]: ...
 def sweep(file: str, controllers: Optional[list[Any]] = None) -> dict[str, Any]: ...
+def benchmark(
+    protocol: str,
+    controllers: Optional[list[Any]] = None,
+    entries: list[str] = ...,
+    quick: bool = False,
+    shard: Optional[Tuple[int, int]] = None,
+    out_dir: Optional[str] = None,
+) -> dict[str, Any]: ...
+def benchmark_merge(paths: list[str], out_dir: Optional[str] = None) -> dict[str, Any]: ...
 def builtin_controllers() -> list[str]: ...
 def draw_arm(
     scenario: Scenario, q: npt.ArrayLike, t: float, width: int = 640, height: int = 640
