@@ -123,7 +123,10 @@ fn batched_rate(budget_s: f64, sc: &Scenario, torques: &[VecN<LINKS>]) -> f64 {
                 i = 0;
             }
             for &id in &ids {
-                world.arm(id).set_torque(&torques[i]);
+                world
+                    .arm(id)
+                    .expect("the ids were made by this world")
+                    .set_torque(&torques[i]);
             }
             world.step();
             i += 1;
