@@ -320,34 +320,3 @@ fn the_benchmarks_effects_are_the_shipped_scenarios() {
         );
     }
 }
-
-#[test]
-#[ignore = "runs the whole structural suite (about a minute on 2 cores); .ci/run runs it"]
-fn the_books_structural_table_is_what_the_robustness_command_prints() {
-    let o = armlab(&["robustness", "--dir", SUITE]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let printed: Vec<String> = common::stdout(&o)
-        .lines()
-        .filter(|l| l.starts_with('|'))
-        .map(String::from)
-        .collect();
-    let book = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/book/src/structural.md"),
-    )
-    .unwrap();
-    let start = book
-        .find("<!-- structural-table: armlab robustness --dir scenarios/structural -->")
-        .expect("the table's start marker");
-    let end = book
-        .find("<!-- end structural-table -->")
-        .expect("its end marker");
-    let shown: Vec<String> = book[start..end]
-        .lines()
-        .filter(|l| l.starts_with('|'))
-        .map(String::from)
-        .collect();
-    assert_eq!(
-        shown, printed,
-        "docs/book/src/structural.md's table is not what `armlab robustness --dir {SUITE}` prints"
-    );
-}

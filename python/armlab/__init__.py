@@ -211,7 +211,8 @@ def run(scenario: Scenario, controller: ControllerLike = "tau", out: Optional[Pa
 
     ``out`` is an MCAP log path. The ``Run`` has NumPy arrays ``t``, ``q``, ``qd``, ``x``,
     ``xd``, ``x_des``, ``xd_des``, ``xdd_des``, ``error``, ``tau``, ``phi``, ``v``, ``u`` and
-    ``f`` (one row per control instant), ``events`` (a list of dicts), ``summary`` (a dict
+    ``f`` (one row per control instant), ``extra`` (the controller's named signals of its own,
+    name → array, NaN where an instant did not set one), ``events`` (a list of dicts), ``summary`` (a dict
     with the keys and units of ``compare --json``) and, for a Python controller, ``controller``:
     the copy of it that ran (yours is never changed).
     """

@@ -308,7 +308,7 @@ fn commands<const N: usize>(
         let k = k.str()?.to_string();
         if !COMMAND_KEYS.contains(&k.as_str()) {
             return Err(PyValueError::new_err(format!(
-                "{what}: control_batch() returned a mapping with the key `{k}`; expected `tau` and any of u, f, phi, v, singular, param_l1"
+                "{what}: control_batch() returned a mapping with the key `{k}`; expected `tau` and any of u, f, phi, v, singular, param_l1, extra"
             )));
         }
     }
@@ -358,6 +358,22 @@ fn commands<const N: usize>(
         }
         None => vec![false; n],
     };
+    let extra = match dict.get_item("extra")? {
+        Some(e) => {
+            let at = format!("{what}: control_batch()[\"extra\"]");
+            crate::controller::extra_signals(&e, &at, n, |v, at| {
+                let a = real_array(v, &at)?;
+                if a.shape() != [n] {
+                    return Err(PyValueError::new_err(format!(
+                        "{at}: expected an array of shape ({n},), got shape {:?}",
+                        a.shape()
+                    )));
+                }
+                Ok(a.readonly().as_array().iter().copied().collect())
+            })?
+        }
+        None => vec![armlab::control::Signals::NONE; n],
+    };
     Ok((0..n)
         .map(|i| Command {
             tau: tau[i],
@@ -367,7 +383,7 @@ fn commands<const N: usize>(
             v: v[i],
             singular: singular[i],
             param_l1: l1[i],
-            extra: armlab::control::Signals::NONE,
+            extra: extra[i],
         })
         .collect())
 }

@@ -64,6 +64,10 @@ pub struct Run {
     u: Py<PyAny>,
     /// The Cartesian force F of eq. (5), in N: (K, N).
     f: Py<PyAny>,
+    /// The controller's named extra signals (`Command::with_signal`, or `"extra"` in a Python
+    /// controller's dict), name → (K,) array, NaN at an instant that did not set it; names in
+    /// the order they first appeared.
+    extra: Py<PyAny>,
     /// Every event, as dicts {"t", "kind", "detail"}.
     events: Py<PyAny>,
     /// The summary, as `compare --json` gives it.
@@ -114,6 +118,23 @@ impl Run {
             a.into_pyarray(py).into_any().unbind()
         };
         let t: Vec<f64> = rec.records.iter().map(|r| r.t_s).collect();
+        let mut names: Vec<&'static str> = Vec::new();
+        for r in &rec.records {
+            for n in r.cmd.extra.names() {
+                if !names.contains(&n) {
+                    names.push(n);
+                }
+            }
+        }
+        let extra = PyDict::new(py);
+        for n in names {
+            let column: Vec<f64> = rec
+                .records
+                .iter()
+                .map(|r| r.cmd.extra.get(n).unwrap_or(f64::NAN))
+                .collect();
+            extra.set_item(n, PyArray1::from_vec(py, column))?;
+        }
         let events = PyList::empty(py);
         for (t, ev) in &rec.events {
             let d = PyDict::new(py);
@@ -147,6 +168,7 @@ impl Run {
             v: rows(&|r| r.cmd.v),
             u: rows(&|r| r.cmd.u),
             f: rows(&|r| r.cmd.f),
+            extra: extra.into_any().unbind(),
             events: events.into_any().unbind(),
             summary,
             log,

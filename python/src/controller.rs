@@ -25,7 +25,7 @@ use crate::errors::controller_error;
 use crate::model::{Model, vec_arg};
 pub use crate::obs::Obs;
 use armlab::arm::VecN;
-use armlab::control::{Command, Controller, Sensed};
+use armlab::control::{Command, Controller, Sensed, Signals};
 use armlab::registry::{BuildAnyLinks, Built, ControllerSpec, RateSpec, TableSpec};
 use armlab::scenario::Scenario;
 use armlab::trajectory::Desired;
@@ -156,8 +156,10 @@ impl std::fmt::Display for Returned<'_> {
 }
 
 /// The keys of a dict that `control()` may return: `tau` and what a built-in's command also
-/// carries (the logs' U, F, Φ, v, the damped-inverse flag, and Σ|w| of what it adapts).
-pub(crate) const COMMAND_KEYS: [&str; 7] = ["tau", "u", "f", "phi", "v", "singular", "param_l1"];
+/// carries (the logs' U, F, Φ, v, the damped-inverse flag, Σ|w| of what it adapts, and its
+/// named extra signals, `{name: number}`, as `Command::with_signal` sets them).
+pub(crate) const COMMAND_KEYS: [&str; 8] =
+    ["tau", "u", "f", "phi", "v", "singular", "param_l1", "extra"];
 
 /// What `control()` returned as a command: an array is the torque alone; a dict has `tau` and
 /// any of the other [`COMMAND_KEYS`] (missing ones are zero, as for a built-in that has none).
@@ -180,7 +182,7 @@ fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Com
         if !COMMAND_KEYS.contains(&k.as_str()) {
             return Err(PyValueError::new_err(format!(
                 "{what} returned a dict with the key `{k}`; expected `tau` and any of u, f, phi, v, \
-                 singular, param_l1"
+                 singular, param_l1, extra"
             )));
         }
     }
@@ -231,8 +233,83 @@ fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Com
         v: zero("v")?,
         singular,
         param_l1,
-        extra: armlab::control::Signals::NONE,
+        extra: match dict.get_item("extra")? {
+            Some(e) => extra_signals(&e, &format!("{what}[\"extra\"]"), 1, |v, at| {
+                real(v, at).map(|x| vec![x])
+            })?[0],
+            None => Signals::NONE,
+        },
     })
+}
+
+/// The named extra signals of `extra` (what `control()` returned under `"extra"`): a mapping
+/// from a name (ASCII letters, digits and `_`, at most [`MAX_SIGNAL_NAME`] bytes) to a value, at
+/// most `armlab::control::MAX_SIGNALS` of them, in the mapping's order. `value` reads one value
+/// (a number for one arm, an array of n for a batch) as one number per row; the result has one
+/// set of signals per row.
+pub(crate) fn extra_signals(
+    extra: &Bound<'_, PyAny>,
+    what: &str,
+    rows: usize,
+    value: impl Fn(&Bound<'_, PyAny>, &str) -> PyResult<Vec<f64>>,
+) -> PyResult<Vec<Signals>> {
+    if !is_mapping(extra)? {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected a dict of name: value, got {}",
+            type_name(extra)
+        )));
+    }
+    let mut out = vec![Signals::NONE; rows];
+    let items = extra.call_method0("items")?;
+    for (i, item) in items.try_iter()?.enumerate() {
+        let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item?.extract()?;
+        let name = signal_name(&k, what)?;
+        if i == armlab::control::MAX_SIGNALS {
+            return Err(PyValueError::new_err(format!(
+                "{what}: expected at most {} extra signals, got more (`{name}` is one too many)",
+                armlab::control::MAX_SIGNALS
+            )));
+        }
+        let x = value(&v, &format!("{what}[\"{name}\"]"))?;
+        for (s, x) in out.iter_mut().zip(x) {
+            s.set(name, x);
+        }
+    }
+    Ok(out)
+}
+
+/// Longest extra signal name, in bytes (names are stored once for the life of the process).
+pub(crate) const MAX_SIGNAL_NAME: usize = 64;
+
+/// A signal name of an `extra` dict, checked and stored once.
+fn signal_name(k: &Bound<'_, PyAny>, what: &str) -> PyResult<&'static str> {
+    let name: String = k.extract().map_err(|_| {
+        PyValueError::new_err(format!(
+            "{what}: a signal's name must be a str, got {}",
+            type_name(k)
+        ))
+    })?;
+    if !Signals::valid_name(&name) || name.len() > MAX_SIGNAL_NAME {
+        return Err(PyValueError::new_err(format!(
+            "{what}: the signal name {:?} is not 1 to {MAX_SIGNAL_NAME} ASCII letters, digits and `_`",
+            armlab::text::clip(&name)
+        )));
+    }
+    Ok(armlab::control::ControllerId::intern(&name).name())
+}
+
+/// A real number (not a bool, a str or a complex) for `what`.
+pub(crate) fn real(v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
+    let refused = v.is_instance_of::<pyo3::types::PyBool>()
+        || v.is_instance_of::<pyo3::types::PyString>()
+        || v.is_instance_of::<pyo3::types::PyComplex>();
+    match v.extract::<f64>() {
+        Ok(x) if !refused => Ok(x),
+        _ => Err(PyValueError::new_err(format!(
+            "{what}: expected a number, got {}",
+            type_name(v)
+        ))),
+    }
 }
 
 impl<const N: usize> Controller<N> for PyController {

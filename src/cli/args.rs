@@ -292,6 +292,13 @@ pub enum Command {
         /// heatmap to the report; takes minutes.
         #[arg(long)]
         margins: Option<PathBuf>,
+        /// Instead of the figures: rewrite every results table marked in the Markdown pages
+        /// under this folder (e.g. docs/book/src) from the armlab command its marker names.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["margins", "no_logs", "schemes"])]
+        tables: Option<PathBuf>,
+        /// With --tables: compare the tables instead of rewriting them; fail naming each stale one.
+        #[arg(long, requires = "tables")]
+        check: bool,
     },
     /// Plot one log: desired and actual path, and the error against time.
     Plot {

@@ -169,10 +169,23 @@ pub fn execute_with(cli: Cli, reg: &Registry) -> Result<(), Error> {
         } => sweep_merge(&dirs, out_dir.as_deref(), json),
         Command::Reproduce {
             scenario,
+            tables: Some(dir),
+            check,
+            ..
+        } if scenario.scenario.is_none() && scenario.set.is_empty() => {
+            reproduce_tables(&dir, check)
+        }
+        Command::Reproduce { tables: Some(_), .. } => Err(crate::Error::Input(
+            "reproduce --tables takes no scenario and no --set: each table's marker names its command"
+                .into(),
+        )),
+        Command::Reproduce {
+            scenario,
             out_dir,
             no_logs,
             schemes,
             margins,
+            ..
         } => reproduce(
             reg,
             &scenario,

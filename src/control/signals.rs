@@ -96,6 +96,11 @@ impl Signals {
         self.len == 0
     }
 
+    /// Whether `name` may name a signal: non-empty ASCII letters, digits and `_`.
+    pub fn valid_name(name: &str) -> bool {
+        valid_name(name)
+    }
+
     /// Why a name was refused, if one was: the run ends with this message.
     pub fn problem(&self) -> Option<String> {
         self.refused.map(|name| {

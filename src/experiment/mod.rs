@@ -159,27 +159,37 @@ impl Parallel<'_> {
     }
 }
 
+/// Most sinks one case may have (a recorder, a log, a live view and a progress bar are four).
+pub const MAX_CASE_SINKS: usize = 8;
+
+/// One case's sinks as the runner takes them: on the stack, so that handing them to the runner
+/// at every control instant allocates nothing (`tests/alloc.rs`).
+pub type SinkList<'a, const N: usize> = arrayvec::ArrayVec<&'a mut dyn Sink<N>, MAX_CASE_SINKS>;
+
 /// The sinks of one case of an arm of N links, made on the thread that runs it and handed back
 /// with its outcome.
 pub trait CaseSinks<const N: usize>: Send {
-    /// The sinks, in the order they receive each record.
-    fn sinks(&mut self) -> Vec<&mut dyn Sink<N>>;
+    /// The sinks, in the order they receive each record (at most [`MAX_CASE_SINKS`]; a
+    /// combination with more panics, which `run_many` reports as the case's error).
+    fn sinks(&mut self) -> SinkList<'_, N>;
 }
 
 impl<const N: usize> CaseSinks<N> for () {
-    fn sinks(&mut self) -> Vec<&mut dyn Sink<N>> {
-        Vec::new()
+    fn sinks(&mut self) -> SinkList<'_, N> {
+        SinkList::new()
     }
 }
 
 impl<const N: usize, S: Sink<N> + Send> CaseSinks<N> for S {
-    fn sinks(&mut self) -> Vec<&mut dyn Sink<N>> {
-        vec![self]
+    fn sinks(&mut self) -> SinkList<'_, N> {
+        let mut v = SinkList::new();
+        v.push(self as &mut dyn Sink<N>);
+        v
     }
 }
 
 impl<const N: usize, A: CaseSinks<N>, B: CaseSinks<N>> CaseSinks<N> for (A, B) {
-    fn sinks(&mut self) -> Vec<&mut dyn Sink<N>> {
+    fn sinks(&mut self) -> SinkList<'_, N> {
         let mut v = self.0.sinks();
         v.extend(self.1.sinks());
         v
@@ -187,7 +197,7 @@ impl<const N: usize, A: CaseSinks<N>, B: CaseSinks<N>> CaseSinks<N> for (A, B) {
 }
 
 impl<const N: usize, A: CaseSinks<N>> CaseSinks<N> for Option<A> {
-    fn sinks(&mut self) -> Vec<&mut dyn Sink<N>> {
+    fn sinks(&mut self) -> SinkList<'_, N> {
         self.as_mut().map(|a| a.sinks()).unwrap_or_default()
     }
 }

@@ -4,6 +4,7 @@
 //! - [`markdown`], [`csv`] and [`json`]: the three exporters;
 //! - [`report`]: the reproduction's `report.md`, from the runs, the figures and the claims;
 //! - [`reproduce`]: `armlab reproduce` as a library call (runs, `summary.json`, figures, report);
+//! - [`notebook`]: the book's results tables, kept between markers that name their command;
 //! - [`files`]: writing outputs so that a failure never leaves a partial file behind.
 
 pub mod csv;
@@ -12,6 +13,7 @@ pub mod json;
 pub mod leaderboard;
 pub mod leaderboard_html;
 pub mod markdown;
+pub mod notebook;
 #[cfg(feature = "plots")]
 pub mod report;
 #[cfg(feature = "plots")]

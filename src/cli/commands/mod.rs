@@ -7,6 +7,7 @@
 mod bench;
 mod benchmark;
 mod logs;
+mod notebook;
 mod outputs;
 mod registry;
 mod run;
@@ -15,6 +16,7 @@ mod sweeps;
 pub use bench::*;
 pub use benchmark::*;
 pub use logs::*;
+pub use notebook::*;
 pub use outputs::*;
 pub use registry::*;
 pub use run::*;
