@@ -8,7 +8,9 @@
 //! [`arm`] (the analytic model), [`plant`], [`control`], [`trajectory`], [`sim`] (the runner and
 //! its sinks), [`scenario`] (the file format), [`registry`] (every controller, built-in or a
 //! user's, described in one value), [`experiment`] (many runs: sweeps, robustness, margins,
-//! claims), [`log`] (MCAP), [`output`] and [`plot`], and the [`cli`].
+//! claims), [`log`] (MCAP), [`output`] and [`plot`], and the [`cli`]. Under them all, [`links`]
+//! holds the list of the numbers of links armlab is compiled for, and [`with_links!`], which turns
+//! a scenario's N into a `const N`.
 //!
 //! Cargo features (all on by default): `cli` (the command line and the binary; turns on the other
 //! two), `live` (the live Foxglove server, `log::live`) and `plots` (`plot`, `output::report`,
@@ -31,39 +33,6 @@
 // Numerical loops index several arrays by joint or unit number; iterators would hide the maths.
 #![allow(clippy::needless_range_loop)]
 
-/// Run `$body` with the const `$N` set to the runtime number of links `$n`, one of
-/// [`scenario::SUPPORTED_LINKS`]: the one place where a scenario's N (known when its file is read)
-/// meets the const-generic code below it (known when armlab is compiled).
-///
-/// ```
-/// let n = armlab::scenario::Scenario::paper().links();
-/// let joints = armlab::with_links!(n, |N| armlab::arm::VecN::<N>::zeros().len());
-/// assert_eq!(joints, 2);
-/// ```
-///
-/// A number not in [`scenario::SUPPORTED_LINKS`] panics: a scenario's is checked when it loads.
-#[macro_export]
-macro_rules! with_links {
-    ($n:expr, |$N:ident| $body:expr) => {
-        match $n {
-            2 => {
-                #[allow(non_upper_case_globals, dead_code)]
-                const $N: usize = 2;
-                $body
-            }
-            3 => {
-                #[allow(non_upper_case_globals, dead_code)]
-                const $N: usize = 3;
-                $body
-            }
-            n => panic!(
-                "{n} links: armlab is compiled for {:?} (a scenario's count is checked when it loads)",
-                $crate::scenario::SUPPORTED_LINKS
-            ),
-        }
-    };
-}
-
 pub mod arm;
 pub mod bench;
 #[cfg(feature = "cli")]
@@ -73,6 +42,7 @@ pub mod error;
 pub mod exact;
 pub mod experiment;
 pub mod input;
+pub mod links;
 pub mod log;
 pub mod output;
 pub mod plant;

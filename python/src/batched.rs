@@ -16,9 +16,9 @@
 use crate::controller::{COMMAND_KEYS, PyController, Shared, is_mapping};
 use crate::convert::{real_array, to_py};
 use crate::errors::controller_error;
-use crate::model::ByLinks;
 use armlab::arm::{Arm, Singularity, VecN};
 use armlab::control::Command;
+use armlab::links::{Family, OneOf};
 use armlab::registry::{BatchAnyLinks, BatchArm, BatchControl};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
@@ -68,11 +68,11 @@ fn py_controller<'a, const N: usize>(arm: &'a mut BatchArm<'_, N>) -> &'a mut Py
 
 /// A model's arm of N links.
 fn arm_of<const N: usize>(c: &PyController, py: Python<'_>) -> Arm<N> {
-    let any: Box<dyn std::any::Any> = match &c.model.bind(py).get().arm {
-        ByLinks::Two(a) => Box::new(*a),
-        ByLinks::Three(a) => Box::new(*a),
-    };
-    *any.downcast::<Arm<N>>()
+    *c.model
+        .bind(py)
+        .get()
+        .arm
+        .get::<N>()
         .expect("the model of the run's arm")
 }
 
@@ -196,7 +196,7 @@ impl BatchObs {
             model: Py::new(
                 py,
                 BatchModel {
-                    arms: crate::model::by_links!(models),
+                    arms: OneOf::new::<N>(models),
                     sing,
                 },
             )?,
@@ -372,10 +372,16 @@ fn commands<const N: usize>(
         .collect())
 }
 
+/// The family of stacks of arms: `Vec<Arm<N>>`.
+struct ArmStacks;
+impl Family for ArmStacks {
+    type Of<const N: usize> = Vec<Arm<N>>;
+}
+
 /// The arms' nominal models, each a function of its own row of a stack of n.
 #[pyclass(module = "armlab._native", frozen)]
 pub struct BatchModel {
-    arms: ByLinks<Vec<Arm<2>>, Vec<Arm<3>>>,
+    arms: OneOf<ArmStacks>,
     sing: Singularity,
 }
 

@@ -2,20 +2,19 @@
 //! controllers call, with NumPy arrays in and out. Every array is of length N (joints, and the
 //! task (x, y) for two links or (x, y, φ) for three), every matrix N×N.
 //!
-//! Python's classes cannot be generic, so a [`Model`] holds an [`AnyArm`], one of the sizes
-//! armlab is compiled for, and [`on_links!`] runs the same generic code on whichever it is.
+//! Python's classes cannot be generic, so a [`Model`] holds an [`AnyArm`], an arm of one of the
+//! sizes armlab is compiled for (`armlab::links::OneOf`), and [`on_links!`] runs the same
+//! generic code on whichever it is.
 
 use armlab::arm::{Arm, MatN, Singularity, VecN};
+use armlab::links::{Family, OneOf};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 /// The largest number of links armlab is compiled for (`armlab::scenario::SUPPORTED_LINKS`).
-pub(crate) const MAX_LINKS: usize = 3;
-const _: () = assert!(
-    armlab::scenario::SUPPORTED_LINKS[armlab::scenario::SUPPORTED_LINKS.len() - 1] <= MAX_LINKS
-);
+pub(crate) const MAX_LINKS: usize = armlab::links::MAX_LINKS;
 
 /// An N-vector as a NumPy array.
 pub(crate) fn vec<'py, const N: usize>(py: Python<'py>, v: &VecN<N>) -> Bound<'py, PyArray1<f64>> {
@@ -46,55 +45,17 @@ pub(crate) fn vec_arg<const N: usize>(
     Ok(VecN::from_column_slice(&values))
 }
 
-/// A value of a const-generic type in its two- or three-link form, for the sizes armlab is
-/// compiled for (`armlab::scenario::SUPPORTED_LINKS`).
-#[derive(Clone)]
-pub(crate) enum ByLinks<T2, T3> {
-    /// Two links, task (x, y).
-    Two(T2),
-    /// Three links, task (x, y, φ).
-    Three(T3),
-}
+/// `$body` with `$a` bound to the value inside a `OneOf`, whichever its number of links.
+pub(crate) use armlab::on_links;
 
-/// A value of a type of N links as the [`ByLinks`] variant of its size.
-macro_rules! by_links {
-    ($value:expr) => {{
-        let b: Box<dyn std::any::Any> = Box::new($value);
-        match b.downcast() {
-            Ok(two) => $crate::model::ByLinks::Two(*two),
-            Err(b) => $crate::model::ByLinks::Three(
-                *b.downcast().expect("armlab is compiled for 2 or 3 links"),
-            ),
-        }
-    }};
+/// The family of arms: `Arm<N>`.
+pub(crate) struct Arms;
+impl Family for Arms {
+    type Of<const N: usize> = Arm<N>;
 }
-pub(crate) use by_links;
-
-/// `$body` with `$a` bound to the value inside a [`ByLinks`], whichever its number of links.
-macro_rules! on_links {
-    ($any:expr, |$a:ident| $body:expr) => {
-        match $any {
-            $crate::model::ByLinks::Two($a) => $body,
-            $crate::model::ByLinks::Three($a) => $body,
-        }
-    };
-}
-pub(crate) use on_links;
 
 /// An arm of one of the supported numbers of links.
-pub(crate) type AnyArm = ByLinks<Arm<2>, Arm<3>>;
-
-impl AnyArm {
-    /// `arm`, of N links.
-    pub(crate) fn of<const N: usize>(arm: Arm<N>) -> Self {
-        by_links!(arm)
-    }
-
-    /// Its number of links.
-    pub(crate) fn n(&self) -> usize {
-        on_links!(self, |a| a.links.len())
-    }
-}
+pub(crate) type AnyArm = OneOf<Arms>;
 
 /// The arm's analytic model: D(q), h(q, q̇), J(q), J̇q̇ and X(q) (eqs. 1–2).
 #[pyclass(module = "armlab._native", frozen)]
@@ -108,7 +69,7 @@ impl Model {
     /// The model of `arm`, with the scenario's singularity handling for D* and h*.
     pub(crate) fn new<const N: usize>(arm: Arm<N>, sing: Singularity) -> Self {
         Self {
-            arm: AnyArm::of(arm),
+            arm: AnyArm::new::<N>(arm),
             sing,
         }
     }
@@ -120,7 +81,7 @@ impl Model {
     /// The number of links N.
     #[getter]
     fn n(&self) -> usize {
-        self.arm.n()
+        self.arm.links()
     }
 
     /// The link lengths, in m.

@@ -2,14 +2,21 @@
 //! rapier world per thread ([`crate::env`] holds the stepping), with the arrays it writes.
 
 use crate::env::{Buffers, MAX_ENVS, MAX_THREADS, Many, obs_len};
-use crate::model::{ByLinks, by_links, on_links};
+use crate::model::on_links;
+use armlab::links::{Family, OneOf};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 
+/// The family of [`Many`]s: `Many<N>`.
+struct Manys;
+impl Family for Manys {
+    type Of<const N: usize> = Many<N>;
+}
+
 /// A [`Many`] of one of the supported numbers of links.
-type AnyMany = ByLinks<Many<2>, Many<3>>;
+type AnyMany = OneOf<Manys>;
 
 /// A bool array argument of `n` flags, or none.
 fn flags(v: Option<PyReadonlyArray1<'_, bool>>) -> PyResult<Option<Vec<bool>>> {
@@ -50,7 +57,7 @@ impl VecEnv {
         let lanes = if threads == 0 { cores } else { threads }.min(num_envs);
         let sc = &scenario.sc;
         Ok(Self {
-            inner: armlab::with_links!(sc.links(), |N| by_links!(Many::<N>::new(
+            inner: armlab::with_links!(sc.links(), |N| AnyMany::new::<N>(Many::<N>::new(
                 sc, num_envs, lanes
             ))),
             buf: Buffers::new(py, num_envs, obs_len(sc.links())),

@@ -1,17 +1,14 @@
 //! The descriptor of one controller ([`ControllerSpec`]), and the two parts it may have: its own
 //! scenario table ([`TableSpec`]) and its learning rate ([`RateSpec`]).
 
-// Size: over the layout's 600 lines because the controller descriptor, its table and its rate
-// are kept in one file (every fact about a controller in one place); the number-of-links
-// abstraction of issue 30 (not done) will remove the `two`/`three` dispatch that makes it long.
 use super::batch::{BatchAnyLinks, BatchControl, BatchFn};
 use super::look::Pen;
 use crate::control::{Controller, ControllerId};
 use crate::error::Result;
+use crate::links::{ByLinks, Family, Make, Visit};
 use crate::scenario::Scenario;
 use crate::scenario::validate::{Bad, Check};
 use serde::de::DeserializeOwned;
-use std::any::Any;
 use std::borrow::Cow;
 use std::sync::Arc;
 
@@ -27,6 +24,54 @@ pub type BuildFn<const N: usize = 2> = dyn Fn(&Scenario) -> Result<Built<N>> + S
 pub trait BuildAnyLinks: Send + Sync + 'static {
     /// The controller for a run on `sc`, an arm of N = `sc.links()` links.
     fn build<const N: usize>(&self, sc: &Scenario) -> Result<Built<N>>;
+}
+
+/// A controller's builds, one per supported number of links (`None`: no build for N).
+struct Builds;
+impl Family for Builds {
+    type Of<const N: usize> = Option<Arc<BuildFn<N>>>;
+}
+
+/// A controller's batched forms, one per supported number of links (`None`: none for N).
+struct Batches;
+impl Family for Batches {
+    type Of<const N: usize> = Option<Arc<BatchFn<N>>>;
+}
+
+/// Every size's build, from one generic build ([`ControllerSpec::any_links`]).
+struct EverySize<B>(Arc<B>);
+impl<B: BuildAnyLinks> Make<Builds> for EverySize<B> {
+    fn make<const N: usize>(&mut self) -> Option<Arc<BuildFn<N>>> {
+        let b = self.0.clone();
+        Some(Arc::new(move |sc: &Scenario| b.build::<N>(sc)))
+    }
+}
+impl<B: BatchAnyLinks> Make<Batches> for EverySize<B> {
+    fn make<const N: usize>(&mut self) -> Option<Arc<BatchFn<N>>> {
+        let b = self.0.clone();
+        Some(Arc::new(move || b.start::<N>()))
+    }
+}
+
+/// The sizes that have a build.
+struct Present(Vec<usize>);
+impl Visit<Builds> for Present {
+    fn visit<const N: usize>(&mut self, build: &Option<Arc<BuildFn<N>>>) {
+        if build.is_some() {
+            self.0.push(N);
+        }
+    }
+}
+
+/// Which tracking figure a controller has in `armlab reproduce`.
+#[derive(Clone, Debug, PartialEq)]
+enum FigureChoice {
+    /// `extra_NAME`, titled from its description.
+    Default,
+    /// Its own.
+    Own(Figure),
+    /// None (the oracle's would repeat ct's).
+    Without,
 }
 
 /// A check of a scenario, returning the key and what was expected on failure.
@@ -242,20 +287,17 @@ pub struct Figure {
 pub struct ControllerSpec {
     id: ControllerId,
     description: Cow<'static, str>,
-    two: Option<Arc<BuildFn<2>>>,
-    three: Option<Arc<BuildFn<3>>>,
+    builds: ByLinks<Builds>,
     table: Option<Arc<TableSpec>>,
     rate: Option<RateSpec>,
     phi_unit: Cow<'static, str>,
     pen: Option<Pen>,
     spare_pen: bool,
     label: Option<Arc<LabelFn>>,
-    /// `None`: the default figure; `Some(None)`: no tracking figure.
-    figure: Option<Option<Figure>>,
+    figure: FigureChoice,
     in_paper: bool,
     requires: Vec<Arc<CheckFn>>,
-    batch_two: Option<Arc<BatchFn<2>>>,
-    batch_three: Option<Arc<BatchFn<3>>>,
+    batches: ByLinks<Batches>,
 }
 
 impl std::fmt::Debug for ControllerSpec {
@@ -273,7 +315,8 @@ impl ControllerSpec {
     /// A controller of the two-link arm named `name` (letters, digits, `_` and `-`), described in
     /// one line, made by `build` for each run. Its Φ is taken to be a torque (N·m) unless
     /// [`Self::phi_unit`] says otherwise; it gets a pen of its own when registered. Add a
-    /// three-link build with [`Self::with_three_links`], or use [`Self::any_links`].
+    /// build for another size with [`Self::with_links`] (or [`Self::with_three_links`]), or use
+    /// [`Self::any_links`].
     pub fn new(
         name: &str,
         description: impl Into<Cow<'static, str>>,
@@ -288,77 +331,84 @@ impl ControllerSpec {
         description: impl Into<Cow<'static, str>>,
         build: impl BuildAnyLinks,
     ) -> Self {
-        let b = Arc::new(build);
-        let b3 = b.clone();
-        Self::bare(name, description)
-            .with_two_links(move |sc| b.build::<2>(sc))
-            .with_three_links(move |sc| b3.build::<3>(sc))
+        let mut spec = Self::bare(name, description);
+        spec.builds = ByLinks::new(EverySize(Arc::new(build)));
+        spec
+    }
+
+    /// With (or replacing) the build for arms of N links (N one of
+    /// [`crate::scenario::SUPPORTED_LINKS`]: another N does not compile).
+    ///
+    /// ```
+    /// use armlab::registry::{ControllerSpec, Registry};
+    /// let ct = Registry::builtin().get("ct").unwrap().clone();
+    /// let mine = ControllerSpec::new("mine", "ct's two-link law", {
+    ///     let ct = ct.clone();
+    ///     move |sc| ct.build::<2>(sc)
+    /// });
+    /// assert_eq!(mine.links(), [2]);
+    /// let mine = mine.with_links::<3>(move |sc| ct.build::<3>(sc));
+    /// assert_eq!(mine.links(), [2, 3]);
+    /// ```
+    pub fn with_links<const N: usize>(
+        mut self,
+        build: impl Fn(&Scenario) -> Result<Built<N>> + Send + Sync + 'static,
+    ) -> Self {
+        self.builds.set::<N>(Some(Arc::new(build)));
+        self
     }
 
     /// With (or replacing) the build for two-link arms.
     pub fn with_two_links(
-        mut self,
+        self,
         build: impl Fn(&Scenario) -> Result<Built<2>> + Send + Sync + 'static,
     ) -> Self {
-        self.two = Some(Arc::new(build));
-        self
+        self.with_links::<2>(build)
     }
 
     /// With (or replacing) the build for three-link arms.
     pub fn with_three_links(
-        mut self,
+        self,
         build: impl Fn(&Scenario) -> Result<Built<3>> + Send + Sync + 'static,
     ) -> Self {
-        self.three = Some(Arc::new(build));
-        self
+        self.with_links::<3>(build)
     }
 
     /// The numbers of links it can be built for.
     pub fn links(&self) -> Vec<usize> {
-        [(2, self.two.is_some()), (3, self.three.is_some())]
-            .into_iter()
-            .filter_map(|(n, has)| has.then_some(n))
-            .collect()
+        let mut present = Present(Vec::new());
+        self.builds.visit(&mut present);
+        present.0
     }
 
     fn bare(name: &str, description: impl Into<Cow<'static, str>>) -> Self {
         Self {
             id: ControllerId::intern(name),
             description: description.into(),
-            two: None,
-            three: None,
+            builds: ByLinks::default(),
             table: None,
             rate: None,
             phi_unit: "N·m".into(),
             pen: None,
             spare_pen: false,
             label: None,
-            figure: None,
+            figure: FigureChoice::Default,
             in_paper: false,
             requires: Vec::new(),
-            batch_two: None,
-            batch_three: None,
+            batches: ByLinks::default(),
         }
     }
 
     /// With a batched form: commands for many arms of a batched world at one control instant
     /// in one call (see [`super::batch`]), for arms of every supported number of links.
     pub fn with_batch(mut self, batch: impl BatchAnyLinks) -> Self {
-        let b = Arc::new(batch);
-        let b3 = b.clone();
-        self.batch_two = Some(Arc::new(move || b.start::<2>()));
-        self.batch_three = Some(Arc::new(move || b3.start::<3>()));
+        self.batches = ByLinks::new(EverySize(Arc::new(batch)));
         self
     }
 
     /// A batched form for a world of arms of N links, if it has one.
     pub fn batch<const N: usize>(&self) -> Option<Box<dyn BatchControl<N>>> {
-        let made: Box<dyn Any> = match N {
-            2 => Box::new(self.batch_two.as_ref()?()),
-            3 => Box::new(self.batch_three.as_ref()?()),
-            _ => return None,
-        };
-        made.downcast::<Box<dyn BatchControl<N>>>().ok().map(|b| *b)
+        self.batches.get::<N>()?.as_ref().map(|start| start())
     }
 
     /// With its own scenario table (shared with other controllers if the same `Arc` is given).
@@ -396,16 +446,16 @@ impl ControllerSpec {
 
     /// With a tracking figure of its own in `armlab reproduce` (default: `extra_NAME`).
     pub fn with_figure(mut self, stem: &str, title: &str) -> Self {
-        self.figure = Some(Some(Figure {
+        self.figure = FigureChoice::Own(Figure {
             stem: stem.into(),
             title: title.into(),
-        }));
+        });
         self
     }
 
     /// Without a tracking figure of its own (the oracle's would repeat ct's).
     pub fn without_figure(mut self) -> Self {
-        self.figure = Some(None);
+        self.figure = FigureChoice::Without;
         self
     }
 
@@ -489,8 +539,9 @@ impl ControllerSpec {
     /// Its tracking figure: its own, `extra_NAME` by default, or none.
     pub fn figure(&self) -> Option<Figure> {
         match &self.figure {
-            Some(f) => f.clone(),
-            None => Some(Figure {
+            FigureChoice::Own(f) => Some(f.clone()),
+            FigureChoice::Without => None,
+            FigureChoice::Default => Some(Figure {
                 stem: format!("extra_{}", crate::scenario::file_stem(self.name())),
                 title: format!("Beyond the paper: {} ({})", self.description, self.name()),
             }),
@@ -581,20 +632,8 @@ impl ControllerSpec {
     /// Build the controller for a run on `sc`, an arm of N links (an error if it has no build
     /// for N).
     pub fn build<const N: usize>(&self, sc: &Scenario) -> Result<Built<N>> {
-        let built: Option<Box<dyn Any>> = match N {
-            2 => self
-                .two
-                .as_ref()
-                .map(|b| b(sc).map(|c| Box::new(c) as Box<dyn Any>)),
-            3 => self
-                .three
-                .as_ref()
-                .map(|b| b(sc).map(|c| Box::new(c) as Box<dyn Any>)),
-            _ => None,
-        }
-        .transpose()?;
-        match built.map(|b| b.downcast::<Built<N>>()) {
-            Some(Ok(b)) => Ok(*b),
+        match self.builds.get::<N>() {
+            Some(Some(build)) => build(sc),
             _ => Err(crate::Error::input(format!(
                 "controller `{}` is built for {:?} links, not {N}",
                 self.name(),

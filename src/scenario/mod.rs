@@ -31,8 +31,8 @@ use std::path::Path;
 /// The paper's number of links (its two-link arm): the size of the built-in scenario.
 pub const LINKS: usize = 2;
 
-/// The numbers of links armlab is compiled for; [`crate::with_links!`] dispatches over them.
-pub const SUPPORTED_LINKS: [usize; 2] = [2, 3];
+/// The numbers of links armlab is compiled for (the list is in [`crate::links`]).
+pub use crate::links::SUPPORTED_LINKS;
 
 /// The paper scenario, embedded so the tool runs with no file.
 pub const PAPER_TOML: &str = include_str!("../../scenarios/paper.toml");
