@@ -73,3 +73,8 @@ pub struct BookTourDoctests;
 #[cfg(doctest)]
 #[doc = include_str!("../docs/book/src/tutorial-rust.md")]
 pub struct BookRustTutorialDoctests;
+
+/// The Rust code blocks of the book's chapter on the number of links (docs/book/src/links.md).
+#[cfg(doctest)]
+#[doc = include_str!("../docs/book/src/links.md")]
+pub struct BookLinksDoctests;

@@ -32,6 +32,7 @@
 pub mod batch;
 pub mod look;
 mod spec;
+mod table;
 mod typed;
 
 /// Declares each built-in controller's file and lists its `specs()`, in the tables' order.
