@@ -491,3 +491,40 @@ fn set_path(t: &mut toml::Table, path: &str, value: toml::Value) {
     }
     at.insert(parts[parts.len() - 1].to_string(), value);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::registry::Registry;
+
+    #[test]
+    fn builds_are_kept_per_number_of_links() {
+        let ct = Registry::builtin().get("ct").unwrap().clone();
+        assert_eq!(ct.links(), crate::scenario::SUPPORTED_LINKS);
+        let two_only = ControllerSpec::new("two_only", "ct on two links", {
+            let ct = ct.clone();
+            move |sc| ct.build::<2>(sc)
+        });
+        assert_eq!(two_only.links(), [2]);
+        let sc = Scenario::paper();
+        assert!(two_only.build::<2>(&sc).is_ok());
+        let err = two_only.build::<3>(&sc).err().unwrap().to_string();
+        assert!(err.contains("built for [2] links, not 3"), "{err}");
+        assert!(two_only.build::<5>(&sc).is_err());
+        assert!(two_only.batch::<2>().is_none() && ct.batch::<2>().is_none());
+        let both = two_only.with_three_links(move |sc| ct.build::<3>(sc));
+        assert_eq!(both.links(), [2, 3]);
+    }
+
+    #[test]
+    fn figure_is_the_default_its_own_or_none() {
+        let ct = Registry::builtin().get("ct").unwrap().clone();
+        let default = ControllerSpec::new("fig_default", "a law", move |sc| ct.build::<2>(sc));
+        let stem = |s: &ControllerSpec| s.figure().map(|f| f.stem);
+        assert_eq!(stem(&default), Some("extra_fig_default".to_string()));
+        let own = default.clone().with_figure("mine", "My figure");
+        assert_eq!(stem(&own), Some("mine".to_string()));
+        assert_eq!(own.figure().unwrap().title, "My figure");
+        assert_eq!(own.without_figure().figure(), None);
+    }
+}
