@@ -1,17 +1,14 @@
-//! The descriptor of one controller ([`ControllerSpec`]), and the two parts it may have: its own
-//! scenario table ([`TableSpec`]) and its learning rate ([`RateSpec`]).
+//! The descriptor of one controller ([`ControllerSpec`]); the two parts it may have, its own
+//! scenario table ([`TableSpec`]) and its learning rate ([`RateSpec`]), are in `table.rs`.
 
-// Size: over the layout's 600 lines because the controller descriptor, its table and its rate
-// are kept in one file (every fact about a controller in one place); the number-of-links
-// abstraction of issue 30 (not done) will remove the `two`/`three` dispatch that makes it long.
 use super::batch::{BatchAnyLinks, BatchControl, BatchFn};
 use super::look::Pen;
+pub use super::table::{RateSpec, TableSpec};
 use crate::control::{Controller, ControllerId};
 use crate::error::Result;
+use crate::links::{ByLinks, Family, Make, Visit};
 use crate::scenario::Scenario;
-use crate::scenario::validate::{Bad, Check};
-use serde::de::DeserializeOwned;
-use std::any::Any;
+use crate::scenario::validate::Check;
 use std::borrow::Cow;
 use std::sync::Arc;
 
@@ -29,193 +26,59 @@ pub trait BuildAnyLinks: Send + Sync + 'static {
     fn build<const N: usize>(&self, sc: &Scenario) -> Result<Built<N>>;
 }
 
+/// A controller's builds, one per supported number of links (`None`: no build for N).
+struct Builds;
+impl Family for Builds {
+    type Of<const N: usize> = Option<Arc<BuildFn<N>>>;
+}
+
+/// A controller's batched forms, one per supported number of links (`None`: none for N).
+struct Batches;
+impl Family for Batches {
+    type Of<const N: usize> = Option<Arc<BatchFn<N>>>;
+}
+
+/// Every size's build, from one generic build ([`ControllerSpec::any_links`]).
+struct EverySize<B>(Arc<B>);
+impl<B: BuildAnyLinks> Make<Builds> for EverySize<B> {
+    fn make<const N: usize>(&mut self) -> Option<Arc<BuildFn<N>>> {
+        let b = self.0.clone();
+        Some(Arc::new(move |sc: &Scenario| b.build::<N>(sc)))
+    }
+}
+impl<B: BatchAnyLinks> Make<Batches> for EverySize<B> {
+    fn make<const N: usize>(&mut self) -> Option<Arc<BatchFn<N>>> {
+        let b = self.0.clone();
+        Some(Arc::new(move || b.start::<N>()))
+    }
+}
+
+/// The sizes that have a build.
+struct Present(Vec<usize>);
+impl Visit<Builds> for Present {
+    fn visit<const N: usize>(&mut self, build: &Option<Arc<BuildFn<N>>>) {
+        if build.is_some() {
+            self.0.push(N);
+        }
+    }
+}
+
+/// Which tracking figure a controller has in `armlab reproduce`.
+#[derive(Clone, Debug, PartialEq)]
+enum FigureChoice {
+    /// `extra_NAME`, titled from its description.
+    Default,
+    /// Its own.
+    Own(Figure),
+    /// None (the oracle's would repeat ct's).
+    Without,
+}
+
 /// A check of a scenario, returning the key and what was expected on failure.
 pub type CheckFn = dyn Fn(&Scenario) -> Check + Send + Sync;
 
 /// A legend label written from the scenario that ran.
 pub type LabelFn = dyn Fn(&Scenario) -> String + Send + Sync;
-
-/// A controller's own scenario table, `[controller.KEY]`: its defaults, and the code that reads
-/// and checks it. A scenario that leaves the table out gets the defaults; one that gives it has
-/// its keys merged over them, as `base =` merges files.
-#[derive(Clone)]
-pub struct TableSpec {
-    key: String,
-    defaults: toml::Table,
-    check: Arc<CheckFn>,
-    /// Read as its defaults' types: an integer where the default is a float is a float.
-    typed: bool,
-}
-
-impl TableSpec {
-    /// The table `[controller.KEY]` with these defaults, checked by `check` (which should read
-    /// the table with [`TableSpec::read`] and check its ranges).
-    pub fn new(
-        key: &str,
-        defaults: toml::Table,
-        check: impl Fn(&Scenario) -> Check + Send + Sync + 'static,
-    ) -> Self {
-        Self {
-            key: key.into(),
-            defaults,
-            check: Arc::new(check),
-            typed: false,
-        }
-    }
-
-    /// A table whose schema is its defaults, for a controller that has no type of its own to
-    /// read it into (a Python controller's `params`): a key the defaults lack is refused, as
-    /// serde's `deny_unknown_fields` refuses one (with a "did you mean"), and so is a value of
-    /// another kind than its default's (a string for a number, a table for a list). An integer
-    /// stands for a float, and [`TableSpec::effective`] reads it as one.
-    pub fn typed_by_defaults(key: &str, defaults: toml::Table) -> Self {
-        let path = format!("controller.{key}");
-        let schema = defaults.clone();
-        let own = key.to_string();
-        let mut t = Self::new(key, defaults, move |sc| match sc.controller_table(&own) {
-            Some(given) => super::typed::conforms(&path, given, &schema),
-            None => Ok(()),
-        });
-        t.typed = true;
-        t
-    }
-
-    /// A table whose defaults are those of the paper scenario (`scenarios/paper.toml`), the one
-    /// source of every built-in controller's defaults.
-    pub fn with_paper_defaults(
-        key: &str,
-        check: impl Fn(&Scenario) -> Check + Send + Sync + 'static,
-    ) -> Self {
-        let defaults = Scenario::paper_text_table()
-            .get("controller")
-            .and_then(|c| c.get(key))
-            .and_then(|t| t.as_table())
-            .cloned()
-            .unwrap_or_default();
-        Self::new(key, defaults, check)
-    }
-
-    /// The table's key under `[controller]`.
-    pub fn key(&self) -> &str {
-        &self.key
-    }
-
-    /// The table's dotted path, `controller.KEY`.
-    pub fn path(&self) -> String {
-        format!("controller.{}", self.key)
-    }
-
-    /// The defaults.
-    pub fn defaults(&self) -> &toml::Table {
-        &self.defaults
-    }
-
-    /// The table in effect on `sc`: its own keys merged over the defaults (for a table
-    /// [typed by its defaults](TableSpec::typed_by_defaults), read as their types).
-    pub fn effective(&self, sc: &Scenario) -> toml::Table {
-        let mut t = self.defaults.clone();
-        if let Some(own) = sc.controller_table(&self.key) {
-            crate::scenario::load::deep_merge(&mut t, own.clone());
-        }
-        if self.typed {
-            super::typed::as_types_of(&mut t, &self.defaults);
-        }
-        t
-    }
-
-    /// The table in effect on `sc`, read as `T`; a bad key is named in full
-    /// (`controller.KEY.…`).
-    pub fn read<T: DeserializeOwned>(&self, sc: &Scenario) -> std::result::Result<T, Bad> {
-        serde_path_to_error::deserialize(toml::Value::Table(self.effective(sc))).map_err(|e| {
-            let rel = e.path().to_string();
-            let key = if rel == "." {
-                self.path()
-            } else {
-                format!("{}.{rel}", self.path())
-            };
-            Bad::said(
-                key,
-                crate::text::with_suggestion(e.inner().to_string().trim()),
-            )
-        })
-    }
-
-    /// Check the table in effect on `sc`.
-    pub fn check(&self, sc: &Scenario) -> Check {
-        (self.check)(sc)
-    }
-}
-
-/// A controller's learning rate: the keys of its own table that set it, and the range that
-/// `armlab margins` and `armlab tune` scan.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RateSpec {
-    /// Dotted keys within the controller's table. The first is the rate; setting it scales the
-    /// others by the same factor, so that their ratio to it is kept (Lewis's g to f).
-    pub keys: Vec<String>,
-    /// The rate's symbol in tables and figures (η, γ, f).
-    pub symbol: String,
-    /// Lowest rate of the scan, > 0.
-    pub lo: f64,
-    /// Highest rate of the scan.
-    pub hi: f64,
-    /// A key of the controller's table that multiplies its effective step after anything that
-    /// changes it (a step cap, a normalisation); `None` when the rate is the step itself, so
-    /// that scaling the rate scales the step.
-    pub step_scale_key: Option<String>,
-}
-
-impl RateSpec {
-    /// Most decades a scan range may span: the built-ins span 7, and at the command line's
-    /// finest grid (32 points a decade) 12 decades are 385 runs per scenario. A wider range is
-    /// a typo (or `inf`), and its grid would not fit in memory.
-    pub const MAX_DECADES: f64 = 12.0;
-
-    /// A rate set by `keys` (the first is the rate), scanned over [lo, hi]; see
-    /// [`RateSpec::check`] for the ranges [`Registry::register`](super::Registry::register)
-    /// accepts.
-    pub fn new(keys: &[&str], symbol: &str, lo: f64, hi: f64) -> Self {
-        Self {
-            keys: keys.iter().map(|k| k.to_string()).collect(),
-            symbol: symbol.into(),
-            lo,
-            hi,
-            step_scale_key: None,
-        }
-    }
-
-    /// Check the scan range: finite, 0 < lo < hi, and at most [`RateSpec::MAX_DECADES`]
-    /// decades wide (so that its grid has a bounded number of points); and at least one key.
-    /// The message says what was expected, for the controller `name`.
-    pub fn check(&self, name: &str) -> std::result::Result<(), String> {
-        let (lo, hi) = (self.lo, self.hi);
-        if self.keys.is_empty() || self.keys.iter().any(|k| k.trim().is_empty()) {
-            return Err(format!(
-                "controller `{name}`: a learning rate needs the key of its table that sets it"
-            ));
-        }
-        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo) {
-            return Err(format!(
-                "controller `{name}`: rate range: expected finite bounds with 0 < lo < hi, got [{lo}, {hi}]"
-            ));
-        }
-        if (hi / lo).log10() > Self::MAX_DECADES {
-            return Err(format!(
-                "controller `{name}`: rate range: expected at most {} decades (hi/lo ≤ 1e{}), got [{lo}, {hi}] ({:.3e})",
-                Self::MAX_DECADES,
-                Self::MAX_DECADES,
-                hi / lo
-            ));
-        }
-        Ok(())
-    }
-
-    /// With a key that multiplies the effective step (see [`RateSpec::step_scale_key`]).
-    pub fn with_step_scale(mut self, key: &str) -> Self {
-        self.step_scale_key = Some(key.into());
-        self
-    }
-}
 
 /// One of a controller's figures: file stem and title.
 #[derive(Clone, Debug, PartialEq)]
@@ -242,20 +105,17 @@ pub struct Figure {
 pub struct ControllerSpec {
     id: ControllerId,
     description: Cow<'static, str>,
-    two: Option<Arc<BuildFn<2>>>,
-    three: Option<Arc<BuildFn<3>>>,
+    builds: ByLinks<Builds>,
     table: Option<Arc<TableSpec>>,
     rate: Option<RateSpec>,
     phi_unit: Cow<'static, str>,
     pen: Option<Pen>,
     spare_pen: bool,
     label: Option<Arc<LabelFn>>,
-    /// `None`: the default figure; `Some(None)`: no tracking figure.
-    figure: Option<Option<Figure>>,
+    figure: FigureChoice,
     in_paper: bool,
     requires: Vec<Arc<CheckFn>>,
-    batch_two: Option<Arc<BatchFn<2>>>,
-    batch_three: Option<Arc<BatchFn<3>>>,
+    batches: ByLinks<Batches>,
 }
 
 impl std::fmt::Debug for ControllerSpec {
@@ -263,7 +123,7 @@ impl std::fmt::Debug for ControllerSpec {
         f.debug_struct("ControllerSpec")
             .field("name", &self.id)
             .field("description", &self.description)
-            .field("table", &self.table.as_ref().map(|t| t.key.clone()))
+            .field("table", &self.table.as_ref().map(|t| t.key().to_string()))
             .field("rate", &self.rate)
             .finish_non_exhaustive()
     }
@@ -273,7 +133,8 @@ impl ControllerSpec {
     /// A controller of the two-link arm named `name` (letters, digits, `_` and `-`), described in
     /// one line, made by `build` for each run. Its Φ is taken to be a torque (N·m) unless
     /// [`Self::phi_unit`] says otherwise; it gets a pen of its own when registered. Add a
-    /// three-link build with [`Self::with_three_links`], or use [`Self::any_links`].
+    /// build for another size with [`Self::with_links`] (or [`Self::with_three_links`]), or use
+    /// [`Self::any_links`].
     pub fn new(
         name: &str,
         description: impl Into<Cow<'static, str>>,
@@ -288,77 +149,84 @@ impl ControllerSpec {
         description: impl Into<Cow<'static, str>>,
         build: impl BuildAnyLinks,
     ) -> Self {
-        let b = Arc::new(build);
-        let b3 = b.clone();
-        Self::bare(name, description)
-            .with_two_links(move |sc| b.build::<2>(sc))
-            .with_three_links(move |sc| b3.build::<3>(sc))
+        let mut spec = Self::bare(name, description);
+        spec.builds = ByLinks::new(EverySize(Arc::new(build)));
+        spec
+    }
+
+    /// With (or replacing) the build for arms of N links (N one of
+    /// [`crate::scenario::SUPPORTED_LINKS`]: another N does not compile).
+    ///
+    /// ```
+    /// use armlab::registry::{ControllerSpec, Registry};
+    /// let ct = Registry::builtin().get("ct").unwrap().clone();
+    /// let mine = ControllerSpec::new("mine", "ct's two-link law", {
+    ///     let ct = ct.clone();
+    ///     move |sc| ct.build::<2>(sc)
+    /// });
+    /// assert_eq!(mine.links(), [2]);
+    /// let mine = mine.with_links::<3>(move |sc| ct.build::<3>(sc));
+    /// assert_eq!(mine.links(), [2, 3]);
+    /// ```
+    pub fn with_links<const N: usize>(
+        mut self,
+        build: impl Fn(&Scenario) -> Result<Built<N>> + Send + Sync + 'static,
+    ) -> Self {
+        self.builds.set::<N>(Some(Arc::new(build)));
+        self
     }
 
     /// With (or replacing) the build for two-link arms.
     pub fn with_two_links(
-        mut self,
+        self,
         build: impl Fn(&Scenario) -> Result<Built<2>> + Send + Sync + 'static,
     ) -> Self {
-        self.two = Some(Arc::new(build));
-        self
+        self.with_links::<2>(build)
     }
 
     /// With (or replacing) the build for three-link arms.
     pub fn with_three_links(
-        mut self,
+        self,
         build: impl Fn(&Scenario) -> Result<Built<3>> + Send + Sync + 'static,
     ) -> Self {
-        self.three = Some(Arc::new(build));
-        self
+        self.with_links::<3>(build)
     }
 
     /// The numbers of links it can be built for.
     pub fn links(&self) -> Vec<usize> {
-        [(2, self.two.is_some()), (3, self.three.is_some())]
-            .into_iter()
-            .filter_map(|(n, has)| has.then_some(n))
-            .collect()
+        let mut present = Present(Vec::new());
+        self.builds.visit(&mut present);
+        present.0
     }
 
     fn bare(name: &str, description: impl Into<Cow<'static, str>>) -> Self {
         Self {
             id: ControllerId::intern(name),
             description: description.into(),
-            two: None,
-            three: None,
+            builds: ByLinks::default(),
             table: None,
             rate: None,
             phi_unit: "N·m".into(),
             pen: None,
             spare_pen: false,
             label: None,
-            figure: None,
+            figure: FigureChoice::Default,
             in_paper: false,
             requires: Vec::new(),
-            batch_two: None,
-            batch_three: None,
+            batches: ByLinks::default(),
         }
     }
 
     /// With a batched form: commands for many arms of a batched world at one control instant
     /// in one call (see [`super::batch`]), for arms of every supported number of links.
     pub fn with_batch(mut self, batch: impl BatchAnyLinks) -> Self {
-        let b = Arc::new(batch);
-        let b3 = b.clone();
-        self.batch_two = Some(Arc::new(move || b.start::<2>()));
-        self.batch_three = Some(Arc::new(move || b3.start::<3>()));
+        self.batches = ByLinks::new(EverySize(Arc::new(batch)));
         self
     }
 
     /// A batched form for a world of arms of N links, if it has one.
     pub fn batch<const N: usize>(&self) -> Option<Box<dyn BatchControl<N>>> {
-        let made: Box<dyn Any> = match N {
-            2 => Box::new(self.batch_two.as_ref()?()),
-            3 => Box::new(self.batch_three.as_ref()?()),
-            _ => return None,
-        };
-        made.downcast::<Box<dyn BatchControl<N>>>().ok().map(|b| *b)
+        self.batches.get::<N>()?.as_ref().map(|start| start())
     }
 
     /// With its own scenario table (shared with other controllers if the same `Arc` is given).
@@ -396,16 +264,16 @@ impl ControllerSpec {
 
     /// With a tracking figure of its own in `armlab reproduce` (default: `extra_NAME`).
     pub fn with_figure(mut self, stem: &str, title: &str) -> Self {
-        self.figure = Some(Some(Figure {
+        self.figure = FigureChoice::Own(Figure {
             stem: stem.into(),
             title: title.into(),
-        }));
+        });
         self
     }
 
     /// Without a tracking figure of its own (the oracle's would repeat ct's).
     pub fn without_figure(mut self) -> Self {
-        self.figure = Some(None);
+        self.figure = FigureChoice::Without;
         self
     }
 
@@ -489,8 +357,9 @@ impl ControllerSpec {
     /// Its tracking figure: its own, `extra_NAME` by default, or none.
     pub fn figure(&self) -> Option<Figure> {
         match &self.figure {
-            Some(f) => f.clone(),
-            None => Some(Figure {
+            FigureChoice::Own(f) => Some(f.clone()),
+            FigureChoice::Without => None,
+            FigureChoice::Default => Some(Figure {
                 stem: format!("extra_{}", crate::scenario::file_stem(self.name())),
                 title: format!("Beyond the paper: {} ({})", self.description, self.name()),
             }),
@@ -581,20 +450,8 @@ impl ControllerSpec {
     /// Build the controller for a run on `sc`, an arm of N links (an error if it has no build
     /// for N).
     pub fn build<const N: usize>(&self, sc: &Scenario) -> Result<Built<N>> {
-        let built: Option<Box<dyn Any>> = match N {
-            2 => self
-                .two
-                .as_ref()
-                .map(|b| b(sc).map(|c| Box::new(c) as Box<dyn Any>)),
-            3 => self
-                .three
-                .as_ref()
-                .map(|b| b(sc).map(|c| Box::new(c) as Box<dyn Any>)),
-            _ => None,
-        }
-        .transpose()?;
-        match built.map(|b| b.downcast::<Built<N>>()) {
-            Some(Ok(b)) => Ok(*b),
+        match self.builds.get::<N>() {
+            Some(Some(build)) => build(sc),
             _ => Err(crate::Error::input(format!(
                 "controller `{}` is built for {:?} links, not {N}",
                 self.name(),
@@ -633,4 +490,41 @@ fn set_path(t: &mut toml::Table, path: &str, value: toml::Value) {
         at = entry.as_table_mut().expect("made a table just now");
     }
     at.insert(parts[parts.len() - 1].to_string(), value);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::registry::Registry;
+
+    #[test]
+    fn builds_are_kept_per_number_of_links() {
+        let ct = Registry::builtin().get("ct").unwrap().clone();
+        assert_eq!(ct.links(), crate::scenario::SUPPORTED_LINKS);
+        let two_only = ControllerSpec::new("two_only", "ct on two links", {
+            let ct = ct.clone();
+            move |sc| ct.build::<2>(sc)
+        });
+        assert_eq!(two_only.links(), [2]);
+        let sc = Scenario::paper();
+        assert!(two_only.build::<2>(&sc).is_ok());
+        let err = two_only.build::<3>(&sc).err().unwrap().to_string();
+        assert!(err.contains("built for [2] links, not 3"), "{err}");
+        assert!(two_only.build::<5>(&sc).is_err());
+        assert!(two_only.batch::<2>().is_none() && ct.batch::<2>().is_none());
+        let both = two_only.with_three_links(move |sc| ct.build::<3>(sc));
+        assert_eq!(both.links(), [2, 3]);
+    }
+
+    #[test]
+    fn figure_is_the_default_its_own_or_none() {
+        let ct = Registry::builtin().get("ct").unwrap().clone();
+        let default = ControllerSpec::new("fig_default", "a law", move |sc| ct.build::<2>(sc));
+        let stem = |s: &ControllerSpec| s.figure().map(|f| f.stem);
+        assert_eq!(stem(&default), Some("extra_fig_default".to_string()));
+        let own = default.clone().with_figure("mine", "My figure");
+        assert_eq!(stem(&own), Some("mine".to_string()));
+        assert_eq!(own.figure().unwrap().title, "My figure");
+        assert_eq!(own.without_figure().figure(), None);
+    }
 }
