@@ -134,10 +134,10 @@ fn controllers(c: &mut Criterion) {
     let traj = sc.trajectory::<2>();
     let reg = Registry::builtin();
     for spec in reg.all() {
-        let scheme = spec.name();
+        let id = spec.name();
         let mut ctl = spec.build::<2>(&sc).unwrap();
         let mut t = 0.0;
-        c.bench_function(&format!("controller/{scheme}"), |b| {
+        c.bench_function(&format!("controller/{id}"), |b| {
             b.iter(|| {
                 t += 1e-3;
                 let s = Sensed {
@@ -210,13 +210,13 @@ fn loops<const N: usize>(c: &mut Criterion, sc: &Scenario, prefix: &str, dir: &P
     let traj = sc.trajectory::<N>();
     let reg = Registry::builtin();
     for spec in reg.all() {
-        let scheme = spec.name();
+        let id = spec.name();
         for logged in [false, true] {
-            if logged && scheme != "u" && scheme != "ct" {
+            if logged && id != "u" && id != "ct" {
                 continue;
             }
-            let log = logged.then(|| dir.join(format!("{prefix}_{scheme}.mcap")));
-            let name = format!("{prefix}/{scheme}{}", if logged { " + MCAP" } else { "" });
+            let log = logged.then(|| dir.join(format!("{prefix}_{id}.mcap")));
+            let name = format!("{prefix}/{id}{}", if logged { " + MCAP" } else { "" });
             let mut run = Some(LoopRun::<N>::new(sc, spec, log.as_deref()));
             c.bench_function(&name, |b| {
                 b.iter_custom(|iters| {

@@ -156,7 +156,7 @@ fn main() -> armlab::Result<()> {
             println!(
                 "| {name} | {} | {} | {}× ({}){} | {} | {} | {} |",
                 c.controller,
-                c.eta,
+                c.rate,
                 armlab::text::short(c.min_margin),
                 c.tightest,
                 match (c.feasible, c.kept_base) {

@@ -143,8 +143,8 @@ fn override_cases() -> Vec<Case> {
             &["controller.kp[0]", "finite"],
         ),
         case(
-            "unknown scheme flag",
-            &["run", "--scheme", "nope"],
+            "unknown controller flag",
+            &["run", "--controller", "nope"],
             2,
             &["expected one of ct, tau"],
         ),
@@ -180,7 +180,9 @@ fn sweep_cases() -> Vec<Case> {
     vec![
         case("sweep of a missing base", &["sweep", "{dir}/s.toml"], 2, &["s.toml", "case 0", "cannot read"])
             .with("s.toml", "base = \"nope.toml\"\n[[axes]]\nkey = \"seed\"\nvalues = [1]\n"),
-        case("sweep without schemes", &["sweep", "{dir}/s.toml"], 2, &["s.toml", "key `schemes`"])
+        case("sweep without controllers", &["sweep", "{dir}/s.toml"], 2, &["s.toml", "key `controllers`"])
+            .with("s.toml", sweep("controllers = []\n")),
+        case("sweep without schemes (the key's old name)", &["sweep", "{dir}/s.toml"], 2, &["s.toml", "key `schemes`"])
             .with("s.toml", sweep("schemes = []\n")),
         case("sweep axis without values", &["sweep", "{dir}/s.toml"], 2, &["axes[0]", "non-empty `values`"])
             .with("s.toml", sweep("[[axes]]\nkey = \"seed\"\nvalues = []\n")),

@@ -22,7 +22,7 @@ fn input_cases() -> Vec<Case> {
             "lewis with 1e12 hidden units",
             &[
                 "run",
-                "--scheme",
+                "--controller",
                 "lewis",
                 "--set",
                 "controller.lewis.hidden=1000000000000",
@@ -306,7 +306,7 @@ fn message_cases() -> Vec<Case> {
                 "{dir}/suite",
                 "--with",
                 "{dir}/frag.toml",
-                "--schemes",
+                "--controllers",
                 "u",
             ],
             2,

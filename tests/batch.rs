@@ -460,7 +460,7 @@ fn a_sweep_with_every_effect_writes_the_same_tables_and_logs_batched_and_unbatch
     let late_ct = |limit: &str| -> f64 {
         let v: Vec<f64> = results
             .iter()
-            .filter(|r| r["case"]["scheme"] == "ct")
+            .filter(|r| r["case"]["controller"] == "ct")
             .filter(|r| r["case"]["values"][2][1] == limit)
             .map(|r| r["summary"]["rms_error_late_m"].as_f64().unwrap())
             .collect();

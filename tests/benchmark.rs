@@ -151,7 +151,7 @@ fn scores_follow_the_floor_regret_against_the_fixed_reference() {
 }
 
 #[test]
-fn a_cap_that_makes_the_step_is_found_eta_insensitive_and_its_step_margin_is_finite() {
+fn a_cap_that_makes_the_step_is_found_rate_insensitive_and_its_step_margin_is_finite() {
     let p = tiny();
     let r = benchmark::run(
         &p,
@@ -162,8 +162,8 @@ fn a_cap_that_makes_the_step_is_found_eta_insensitive_and_its_step_margin_is_fin
     .unwrap();
     let row = |n: &str| r.board.iter().find(|b| b.entry == n).unwrap();
     // η = 1000 under the stability bound: ten times that changes nothing, on every scenario.
-    assert_eq!(row("u@capped").eta_insensitive, Some([2, 2]));
-    assert_eq!(row("u").eta_insensitive, Some([0, 2]));
+    assert_eq!(row("u@capped").rate_insensitive, Some([2, 2]));
+    assert_eq!(row("u").rate_insensitive, Some([0, 2]));
     // The margin on the effective step still finds the edge of the capped law, below the top.
     let m = row("u@capped").step_margin.clone().unwrap();
     assert_eq!(m.open, 0, "{m:?}");

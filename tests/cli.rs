@@ -40,7 +40,10 @@ fn compare_prints_one_row_per_controller_and_json_on_request() {
     let o = armlab(&["compare", "--json", "--set", "timing.duration_s=2.0"]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = v.as_array().unwrap();
-    let listed: Vec<&str> = rows.iter().map(|r| r["scheme"].as_str().unwrap()).collect();
+    let listed: Vec<&str> = rows
+        .iter()
+        .map(|r| r["controller"].as_str().unwrap())
+        .collect();
     assert_eq!(listed, names);
     // `--controllers` picks and orders them; `--schemes`, its old name, does the same.
     let picked = |flag: &str| {
@@ -57,7 +60,10 @@ fn compare_prints_one_row_per_controller_and_json_on_request() {
         let rows = v.as_array().unwrap().clone();
         assert_eq!(rows.len(), 2);
         assert_eq!(
-            (rows[0]["scheme"].as_str(), rows[1]["scheme"].as_str()),
+            (
+                rows[0]["controller"].as_str(),
+                rows[1]["controller"].as_str()
+            ),
             (Some("xd"), Some("ct"))
         );
         rows
@@ -134,16 +140,22 @@ fn bad_input_exits_2_names_the_key_and_writes_nothing() {
         assert!(stderr(&o).contains(key), "{set}: {}", stderr(&o));
         assert!(!out.exists(), "{set} wrote a file");
     }
-    // An unknown scheme on the command line: exit 2, the name and the known names on stderr,
+    // An unknown controller on the command line: exit 2, the name and the known names on stderr,
     // no log written.
-    let o = armlab(&["run", "--scheme", "nope", "--out", out.to_str().unwrap()]);
+    let o = armlab(&[
+        "run",
+        "--controller",
+        "nope",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
     assert!(e.contains("nope"), "{e}");
     for known in ["ct", "u", "xd", "adaptive"] {
         assert!(e.contains(known), "the message should list {known}: {e}");
     }
-    assert!(!out.exists(), "an unknown scheme wrote a file");
+    assert!(!out.exists(), "an unknown controller wrote a file");
     // An unknown margins baseline, refused before any run.
     let o = armlab(&[
         "margins",
@@ -268,7 +280,7 @@ fn run_with_a_baseline_scheme_refuses_a_path_it_cannot_follow_with_exit_2() {
     let out = tmp("joint-ref").join("never.mcap");
     let o = armlab(&[
         "run",
-        "--scheme",
+        "--controller",
         "adaptive",
         "--set",
         path,

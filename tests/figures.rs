@@ -293,7 +293,7 @@ fn reproduce_writes_summary_figures_and_a_report_whose_claims_are_the_judged_one
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(json.as_array().unwrap().len(), common::ALL.len());
-    assert_eq!(json[0]["scheme"], "ct");
+    assert_eq!(json[0]["controller"], "ct");
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(md.contains("| controller |"), "no comparison table");
     for name in EXPECTED {
@@ -441,7 +441,7 @@ fn plot_marks_the_scenarios_events_and_names_the_controller() {
     let log = dir.join("payload.mcap");
     let svg = dir.join("payload.svg");
     let plot_of = |set: &[&str]| -> String {
-        let mut args = vec!["run", "scenarios/payload_step.toml", "--scheme", "u"];
+        let mut args = vec!["run", "scenarios/payload_step.toml", "--controller", "u"];
         for s in set {
             args.extend(["--set", s]);
         }

@@ -56,7 +56,7 @@ fn assert_summary_matches(stored: &std::collections::BTreeMap<String, String>, s
         }
     };
     assert_eq!(stored["scenario"], s.scenario);
-    assert_eq!(stored["scheme"], s.controller.name());
+    assert_eq!(stored["controller"], s.controller.name());
     same("rms_error_m", s.rms_error_m);
     same("rms_error_late_m", s.rms_error_late_m);
     same("max_error_m", s.max_error_m);
@@ -124,7 +124,7 @@ fn the_log_holds_every_record_exactly() {
         info.metadata["versions"]["armlab"],
         env!("CARGO_PKG_VERSION")
     );
-    assert_eq!(info.metadata["run"]["scheme"], "tau");
+    assert_eq!(info.metadata["run"]["controller"], "tau");
     assert_summary_matches(info.summary().unwrap(), &out.summary);
     let text = info.to_string();
     assert!(
@@ -154,7 +154,7 @@ fn the_log_holds_every_record_exactly() {
         assert_eq!(f64s(&ctl[k]["u"]), r.cmd.u.as_slice());
         assert_eq!(f64s(&ctl[k]["f"]), r.cmd.f.as_slice());
         assert_eq!(num(&ctl[k]["param_norm"]), r.cmd.param_l1);
-        assert_eq!(ctl[k]["scheme"], "tau");
+        assert_eq!(ctl[k]["controller"], "tau");
         for m in [&js[k], &cart[k], &ctl[k]] {
             assert_eq!(
                 m["nonfinite"],
@@ -429,26 +429,26 @@ fn controller_topic_logs_the_baselines_parameter_norms_as_they_adapt() {
     // /controller's param_norm is Σ|â| for Slotine–Li and
     // Σ|w| of both layers for Lewis: the numbers the runner watches for divergence.
     let sc = short_paper();
-    for scheme in ["adaptive", "lewis"] {
-        let p = tmp(&format!("param-norm-{scheme}"));
+    for name in ["adaptive", "lewis"] {
+        let p = tmp(&format!("param-norm-{name}"));
         let mut got = Recorder::<LINKS>::default();
         let mut sink =
-            McapSink::<2>::create(&p, &sc, armlab::control::ControllerId::new(scheme), 1).unwrap();
-        run_scenario(&sc, common::spec(scheme), &mut [&mut got, &mut sink], None).unwrap();
+            McapSink::<2>::create(&p, &sc, armlab::control::ControllerId::new(name), 1).unwrap();
+        run_scenario(&sc, common::spec(name), &mut [&mut got, &mut sink], None).unwrap();
         let ctl = log::read_topic(&p, topics::CONTROLLER).unwrap();
         assert_eq!(ctl.len(), got.records.len());
         for (m, r) in ctl.iter().zip(&got.records) {
             assert_eq!(num(&m["param_norm"]), r.cmd.param_l1);
-            assert_eq!(m["scheme"], scheme);
+            assert_eq!(m["controller"], name);
         }
         let (first, last) = (
             num(&ctl[0]["param_norm"]),
             num(&ctl[ctl.len() - 1]["param_norm"]),
         );
-        println!("{scheme}: param_norm {first:.4} → {last:.4}");
+        println!("{name}: param_norm {first:.4} → {last:.4}");
         assert!(
             (last - first).abs() > 1e-3 * first,
-            "{scheme} did not adapt: {first} → {last}"
+            "{name} did not adapt: {first} → {last}"
         );
         std::fs::remove_file(&p).ok();
     }

@@ -25,11 +25,11 @@ fn specs(names: &[&str]) -> Vec<Arc<ControllerSpec>> {
     names.iter().map(|n| common::spec(n).clone()).collect()
 }
 
-/// Whether controller `s` at rate `eta` works on `sc`, from runs of its own (not the scan's): it
+/// Whether controller `s` at rate `rate` works on `sc`, from runs of its own (not the scan's): it
 /// does not diverge and ends below ct's late error; with that late error.
-fn works_alone(sc: &armlab::scenario::Scenario, s: ControllerId, eta: f64) -> (bool, f64) {
+fn works_alone(sc: &armlab::scenario::Scenario, s: ControllerId, rate: f64) -> (bool, f64) {
     use armlab::experiment::{Case, summarize_many};
-    let at = common::with_rate(sc, s.name(), eta);
+    let at = common::with_rate(sc, s.name(), rate);
     let cases = [
         Case::new(sc, common::spec("ct")),
         Case::new(&at, common::spec(s.name())),
@@ -49,13 +49,13 @@ fn the_refined_edge_works_and_the_next_probe_above_it_fails_within_the_refinemen
     for r in &m {
         // The scan's verdicts at its edges are those of independent runs: the edge works, the
         // probe above it does not, and the best rate's error is what a run at it gives.
-        let hi = r.eta_high.unwrap();
+        let hi = r.rate_high.unwrap();
         assert!(
             works_alone(&sc[0], r.controller, hi).0,
             "{:?}: a run at the edge {hi} fails",
             r.controller
         );
-        let (ok, late) = works_alone(&sc[0], r.controller, r.eta_best.unwrap());
+        let (ok, late) = works_alone(&sc[0], r.controller, r.rate_best.unwrap());
         assert!(
             ok && late == r.rms_error_late_best_m.unwrap(),
             "{:?}: best {late}",
@@ -64,19 +64,19 @@ fn the_refined_edge_works_and_the_next_probe_above_it_fails_within_the_refinemen
         if let Some(p) = r
             .probes
             .iter()
-            .filter(|p| p.eta > hi)
-            .min_by(|a, b| a.eta.total_cmp(&b.eta))
+            .filter(|p| p.rate > hi)
+            .min_by(|a, b| a.rate.total_cmp(&b.rate))
         {
             assert!(
-                !works_alone(&sc[0], r.controller, p.eta).0,
+                !works_alone(&sc[0], r.controller, p.rate).0,
                 "{:?}: a run above the edge, at {}, works",
                 r.controller,
-                p.eta
+                p.rate
             );
         }
         assert!(r.converges_anywhere, "{:?} converges nowhere", r.controller);
         // The scan's own verdicts agree: its edge works, its next probe above does not.
-        let at = |eta: f64| r.probes.iter().find(|p| p.eta == eta).unwrap();
+        let at = |rate: f64| r.probes.iter().find(|p| p.rate == rate).unwrap();
         assert!(
             at(hi).works,
             "{:?}: the edge {hi} does not work",
@@ -86,30 +86,30 @@ fn the_refined_edge_works_and_the_next_probe_above_it_fails_within_the_refinemen
             let above = r
                 .probes
                 .iter()
-                .filter(|p| p.eta > hi)
-                .min_by(|a, b| a.eta.total_cmp(&b.eta))
+                .filter(|p| p.rate > hi)
+                .min_by(|a, b| a.rate.total_cmp(&b.rate))
                 .unwrap();
             assert!(
                 !above.works,
                 "{:?}: {} above the edge works",
-                r.controller, above.eta
+                r.controller, above.rate
             );
             assert!(
-                above.eta / hi <= 1.25 + 1e-9,
+                above.rate / hi <= 1.25 + 1e-9,
                 "{:?}: bracket {hi}..{}",
                 r.controller,
-                above.eta
+                above.rate
             );
         }
         // The margin is the edge over the scenario's own rate, and the best is inside.
         let own = common::rate(&sc[0], r.controller.name());
         assert_eq!(r.margin, Some(hi / own));
-        let best = r.eta_best.unwrap();
-        assert!(best >= r.eta_low.unwrap() && best <= hi);
+        let best = r.rate_best.unwrap();
+        assert!(best >= r.rate_low.unwrap() && best <= hi);
         println!(
             "{:?}: works {:?}..{hi}, margin {:.2}",
             r.controller,
-            r.eta_low,
+            r.rate_low,
             hi / own
         );
     }
@@ -158,7 +158,7 @@ fn tune_for_regret_picks_the_grid_rate_nearest_the_best_that_keeps_the_margin() 
     let o = common::armlab(&[
         "tune",
         dir,
-        "--schemes",
+        "--controllers",
         "xd",
         "--objective",
         "regret",
@@ -168,7 +168,7 @@ fn tune_for_regret_picks_the_grid_rate_nearest_the_best_that_keeps_the_margin() 
     let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let c = &c[0];
     assert_eq!(c["by"], "regret");
-    let o = common::armlab(&["margins", "--dir", dir, "--schemes", "xd", "--json"]);
+    let o = common::armlab(&["margins", "--dir", dir, "--controllers", "xd", "--json"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let m: Vec<armlab::experiment::margins::Margin> = serde_json::from_slice(&o.stdout).unwrap();
     let grid = armlab::experiment::margins::log_grid(1e-5, 1e2, 4);
@@ -179,9 +179,9 @@ fn tune_for_regret_picks_the_grid_rate_nearest_the_best_that_keeps_the_margin() 
         .map(|&e| (e, armlab::experiment::tune::regret_at(&m[0], e)))
         .min_by(|a, b| a.1.total_cmp(&b.1).then(b.0.total_cmp(&a.0)))
         .unwrap();
-    assert_eq!(c["eta"].as_f64().unwrap(), want.0);
+    assert_eq!(c["rate"].as_f64().unwrap(), want.0);
     assert_eq!(c["objective"].as_f64().unwrap(), want.1);
-    let late = m[0].probes.iter().find(|p| p.eta == want.0).unwrap();
+    let late = m[0].probes.iter().find(|p| p.rate == want.0).unwrap();
     assert_eq!(want.1, late.rms_error_late_m / best);
     assert!(want.1 >= 1.0, "a grid rate beat the best: {}", want.1);
 }
@@ -245,18 +245,19 @@ fn armlab_tune_reproduces_the_shipped_tuned_rates_and_margins_has_every_field() 
     );
     assert!(shipped.contains("armlab tune scenarios/robustness --objective worst --min-margin 2"));
 
-    let o = common::armlab(&["margins", "--schemes", "tau,force,u,xd", "--json"]);
+    let o = common::armlab(&["margins", "--controllers", "tau,force,u,xd", "--json"]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = v.as_array().unwrap();
     assert_eq!(rows.len(), 4 * 16);
     for r in rows {
         for k in [
-            "scheme",
+            "controller",
             "scenario",
-            "eta_low",
-            "eta_high",
-            "eta_best",
+            "rate_own",
+            "rate_low",
+            "rate_high",
+            "rate_best",
             "rms_error_late_best_m",
             "margin",
             "rms_error_late_own_m",
@@ -322,12 +323,12 @@ fn a_non_ct_baseline_moves_the_bar_and_the_ratio_but_not_the_runs() {
     // A probe at a rate both scans ran agrees bit for bit, and works against the oracle only if
     // it works against ct: the oracle's working set is inside ct's.
     for p in &b.probes {
-        if let Some(q) = a.probes.iter().find(|q| q.eta == p.eta) {
+        if let Some(q) = a.probes.iter().find(|q| q.rate == p.rate) {
             assert_eq!(p.rms_error_late_m.to_bits(), q.rms_error_late_m.to_bits());
             assert!(
                 !p.works || q.works,
                 "η = {} works against the oracle only",
-                p.eta
+                p.rate
             );
         }
     }

@@ -56,7 +56,7 @@ fn train_basis_writes_the_same_bytes_every_time_and_a_basis_the_controller_reads
     let path = d.join("a.json");
     let o = armlab(&[
         "run",
-        "--scheme",
+        "--controller",
         "neural_fly",
         "--set",
         &format!("controller.neural_fly.basis=\"{}\"", path.display()),
@@ -96,7 +96,7 @@ fn a_bad_recipe_or_basis_is_refused_by_its_key() {
     std::fs::write(&bad, "{\"format\": \"something else\"}").unwrap();
     let o = armlab(&[
         "run",
-        "--scheme",
+        "--controller",
         "neural_fly",
         "--set",
         &format!("controller.neural_fly.basis=\"{}\"", bad.display()),

@@ -40,7 +40,7 @@ fn plotted(dir: &Path, scenario: &str, seconds: u32) -> std::path::PathBuf {
     let o = armlab(&[
         "run",
         scenario,
-        "--scheme",
+        "--controller",
         "ct",
         "--set",
         &format!("timing.duration_s={seconds}.0"),

@@ -258,7 +258,7 @@ fn a_structural_log_holds_the_hidden_states_its_metadata_lists() {
         let o = armlab(&[
             "run",
             &path,
-            "--scheme",
+            "--controller",
             "ct",
             "--set",
             &format!("timing.duration_s={seconds}.0"),

@@ -171,9 +171,9 @@ fn the_csv_has_the_case_the_axes_and_every_summary_field_in_order() {
 }
 
 #[test]
-fn the_eta_axis_sets_each_controllers_own_learning_rate_baselines_included() {
-    // `controller.nn.eta.{scheme}` is the rate axis: η for a scheme, γ for adaptive, f and g for
-    // lewis; ct has no rate and runs once per value, unchanged.
+fn the_rate_axis_sets_each_controllers_own_learning_rate_baselines_included() {
+    // `controller.nn.eta.{controller}` (or `{scheme}`) is the rate axis: η for an NN scheme, γ for
+    // adaptive, f and g for lewis; ct has no rate and runs once per value, unchanged.
     let dir = common::tmp_dir("sweep-rates");
     let file = common::rate_sweep(&dir, &["ct", "u", "adaptive", "lewis"], &[]);
     let sweep = Sweep::load(&file, common::reg()).unwrap();

@@ -241,8 +241,8 @@ fn margins_scan_a_user_controllers_rate_and_its_edge_is_where_independent_runs_s
     assert_eq!(m.len(), 1);
     let r = &m[0];
     assert_eq!(r.controller, "bias");
-    assert_eq!(r.eta_own, 1.0, "the table's default rate");
-    let hi = r.eta_high.expect("some γ works");
+    assert_eq!(r.rate_own, 1.0, "the table's default rate");
+    let hi = r.rate_high.expect("some γ works");
     assert!(!r.open_above, "a fast enough bias destabilises the loop");
     let works = |gamma: f64| {
         let mut at = sc[0].clone();
@@ -259,8 +259,8 @@ fn margins_scan_a_user_controllers_rate_and_its_edge_is_where_independent_runs_s
     let above = r
         .probes
         .iter()
-        .filter(|p| p.eta > hi)
-        .map(|p| p.eta)
+        .filter(|p| p.rate > hi)
+        .map(|p| p.rate)
         .fold(f64::INFINITY, f64::min);
     assert!(!works(above), "a run above the edge, at γ = {above}, works");
     // A controller without a rate is refused by name.
@@ -283,7 +283,7 @@ fn the_command_line_of_a_users_program_runs_logs_and_compares_its_controllers() 
         "run",
         "--set",
         "timing.duration_s=1.0",
-        "--scheme",
+        "--controller",
         "bias",
         "--out",
         log.to_str().unwrap(),
@@ -292,14 +292,14 @@ fn the_command_line_of_a_users_program_runs_logs_and_compares_its_controllers() 
     let info = armlab::log::inspect(&log).unwrap();
     let ctl = armlab::log::read_topic(&log, armlab::log::topics::CONTROLLER).unwrap();
     assert_eq!(ctl.len(), 100, "{info}");
-    assert!(ctl.iter().all(|m| m["scheme"] == "bias"));
+    assert!(ctl.iter().all(|m| m["controller"] == "bias"));
     // The scenario's own table is set like any other key, and checked by the controller's code.
     let bad = [
         "armlab",
         "run",
         "--set",
         "controller.bias.gamma=-1.0",
-        "--scheme",
+        "--controller",
         "bias",
     ];
     let err = execute_with(Cli::parse_from(bad), &reg).unwrap_err();
@@ -313,7 +313,7 @@ fn the_command_line_of_a_users_program_runs_logs_and_compares_its_controllers() 
         "compare",
         "--set",
         "timing.duration_s=0.5",
-        "--schemes",
+        "--controllers",
         "ct,my_ct",
         "--out-dir",
         out.to_str().unwrap(),

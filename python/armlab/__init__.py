@@ -277,7 +277,7 @@ def tune(
 
 def sweep(file: PathLike, controllers: Optional[Iterable[ControllerLike]] = None) -> SweepOutput:
     """Every case of a sweep file (``sweep --json``: ``name``, ``fingerprint``, ``axes`` and
-    ``results``, each a case with its axis values and its summary). The file's ``schemes`` may
+    ``results``, each a case with its axis values and its summary). The file's ``controllers`` may
     name the Python controllers given in ``controllers`` beside the built-ins, and its axes may
     set their ``params`` (``controller.NAME.KEY``)."""
     return SweepOutput.of(_native.sweep(os.fspath(file), _controllers(controllers)))

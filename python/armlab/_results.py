@@ -1,9 +1,13 @@
 """armlab's results as typed records: each a ``dict`` (so ``dict(r)``, ``r["key"]``,
 ``json.dumps`` and comparisons work as they did) whose keys are also attributes
-(``r.rms_error_late_m``). The keys and units are those of the command line's ``--json``."""
+(``r.rms_error_late_m``). The keys and units are those of the command line's ``--json``.
+
+Keys renamed since (``scheme`` → ``controller``, ``eta…`` → ``rate…``) are still read under
+their old names, as ``r["scheme"]`` or ``r.scheme``, with a ``DeprecationWarning``."""
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, Callable, Dict, List, Optional, Tuple, Type, TypeVar
 
 R = TypeVar("R", bound="Record")
@@ -13,6 +17,20 @@ class Record(dict):
     """A result: a dict whose keys are also read as attributes."""
 
     __slots__ = ()
+
+    #: Old key → its new name, read with a ``DeprecationWarning`` (``r["old"]`` and ``r.old``).
+    _renamed: Dict[str, str] = {}
+
+    def __missing__(self, key: Any) -> Any:
+        new = self._renamed.get(key) if isinstance(key, str) else None
+        if new is None or not dict.__contains__(self, new):
+            raise KeyError(key)
+        warnings.warn(
+            f"{type(self).__name__}: the key {key!r} is now {new!r}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return dict.__getitem__(self, new)
 
     def __getattr__(self, name: str) -> Any:
         try:
@@ -48,7 +66,7 @@ class Summary(Record):
 
     __slots__ = ()
     scenario: str
-    scheme: str
+    controller: str
     rms_error_m: Optional[float]
     rms_error_late_m: Optional[float]
     max_error_m: Optional[float]
@@ -61,6 +79,7 @@ class Summary(Record):
     steps: int
     wall_s: Optional[float]
     steps_per_s: Optional[float]
+    _renamed = {"scheme": "controller"}
 
 
 class RobustnessRow(Record):
@@ -76,23 +95,25 @@ class Probe(Record):
     """One run of a margins scan."""
 
     __slots__ = ()
-    eta: float
+    rate: float
     rms_error_late_m: Optional[float]
     diverged: bool
     works: bool
+    _renamed = {"eta": "rate"}
 
 
 class Margin(Record):
     """One controller on one scenario of a margins scan (``margins --json``'s rows)."""
 
     __slots__ = ()
-    scheme: str
+    controller: str
     scenario: str
-    eta_own: float
+    rate_own: float
+    baseline: str
     ct_rms_error_late_m: Optional[float]
-    eta_low: Optional[float]
-    eta_high: Optional[float]
-    eta_best: Optional[float]
+    rate_low: Optional[float]
+    rate_high: Optional[float]
+    rate_best: Optional[float]
     rms_error_late_best_m: Optional[float]
     margin: Optional[float]
     rms_error_late_own_m: Optional[float]
@@ -102,6 +123,13 @@ class Margin(Record):
     open_above: bool
     probes: List[Probe]
     _nested = {"probes": _list_of(Probe)}
+    _renamed = {
+        "scheme": "controller",
+        "eta_own": "rate_own",
+        "eta_low": "rate_low",
+        "eta_high": "rate_high",
+        "eta_best": "rate_best",
+    }
 
 
 class Choice(Record):
@@ -109,8 +137,8 @@ class Choice(Record):
     rate is kept."""
 
     __slots__ = ()
-    scheme: str
-    eta: float
+    controller: str
+    rate: float
     by: str
     objective: Optional[float]
     min_margin: float
@@ -118,6 +146,7 @@ class Choice(Record):
     feasible: bool
     kept_base: bool
     excluded: List[str]
+    _renamed = {"scheme": "controller", "eta": "rate"}
 
 
 class SweepCase(Record):
@@ -126,7 +155,8 @@ class SweepCase(Record):
 
     __slots__ = ()
     index: int
-    scheme: str
+    controller: str
+    _renamed = {"scheme": "controller"}
 
 
 class CaseResult(Record):
@@ -170,9 +200,10 @@ class BoardRow(Record):
     median_converge_s: Optional[float]
     peak_torque_nm: Optional[float]
     step_margin: Optional[Dict[str, Any]]
-    eta_insensitive: Optional[Tuple[int, int]]
+    rate_insensitive: Optional[Tuple[int, int]]
     delay_margin: Optional[Dict[str, Any]]
     effects: Dict[str, Dict[str, Dict[str, Any]]]
+    _renamed = {"eta_insensitive": "rate_insensitive"}
 
 
 class BenchmarkResults(Record):

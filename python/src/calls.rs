@@ -416,7 +416,7 @@ pub fn tune<'py>(
     to_python(py, &choices)
 }
 
-/// Every case of a sweep file (`sweep --json`: its name, fingerprint, axes and results). The file's `schemes` may name the Python controllers among `controllers` beside
+/// Every case of a sweep file (`sweep --json`: its name, fingerprint, axes and results). The file's `controllers` may name the Python controllers among `controllers` beside
 /// the built-ins, and its axes may set their tables (`controller.NAME.KEY`) or their rate.
 #[pyfunction]
 #[pyo3(signature = (file, controllers=None))]

@@ -164,7 +164,7 @@ pub enum Command {
         /// Controller: ct, tau, force, u, xd, oracle, adaptive, lewis or any other registered
         /// one (`armlab controllers` lists them; default: the scenario's).
         #[arg(long = "controller", visible_alias = "scheme", value_name = "NAME")]
-        scheme: Option<String>,
+        controller: Option<String>,
         /// Write the MCAP log here.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -190,7 +190,7 @@ pub enum Command {
             value_delimiter = ',',
             value_name = "NAMES"
         )]
-        schemes: Vec<String>,
+        controllers: Vec<String>,
         /// Write one MCAP log per controller into this directory.
         #[arg(long)]
         out_dir: Option<PathBuf>,
@@ -234,7 +234,7 @@ pub enum Command {
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
-    /// Run a sweep file: axes over scenario keys and schemes, in parallel.
+    /// Run a sweep file: axes over scenario keys and controllers, in parallel.
     Sweep {
         /// The sweep file.
         file: PathBuf,
@@ -287,7 +287,7 @@ pub enum Command {
             value_delimiter = ',',
             value_name = "NAMES"
         )]
-        schemes: Vec<String>,
+        controllers: Vec<String>,
         /// Also scan the stability margins of this suite (e.g. scenarios/robustness) and add their
         /// heatmap to the report; takes minutes.
         #[arg(long)]
@@ -320,7 +320,7 @@ pub enum Command {
     /// The working interval of every learning controller's rate (η, γ, f or a user's) on every
     /// scenario of a suite, and its margin.
     Margins(MarginsArgs),
-    /// Choose one learning rate η per learning controller (the NN schemes, adaptive, lewis and any
+    /// Choose one learning rate per learning controller (the NN schemes, adaptive, lewis and any
     /// other with a rate) for a whole suite, with a margin to the stability edge.
     Tune(TuneArgs),
     /// Run the robustness suite for every controller and print the matrix.
@@ -401,7 +401,7 @@ pub struct MarginsArgs {
         value_delimiter = ',',
         value_name = "NAMES"
     )]
-    pub schemes: Vec<String>,
+    pub controllers: Vec<String>,
     /// Settings for every scenario of the suite.
     #[command(flatten)]
     pub suite_set: SuiteOverrides,
@@ -443,7 +443,7 @@ pub struct TuneArgs {
         value_delimiter = ',',
         value_name = "NAMES"
     )]
-    pub schemes: Vec<String>,
+    pub controllers: Vec<String>,
     /// Settings for every scenario of the suite.
     #[command(flatten)]
     pub suite_set: SuiteOverrides,
@@ -478,7 +478,7 @@ pub struct RobustnessArgs {
         value_delimiter = ',',
         value_name = "NAMES"
     )]
-    pub schemes: Vec<String>,
+    pub controllers: Vec<String>,
     /// Settings for every scenario of the suite.
     #[command(flatten)]
     pub suite_set: SuiteOverrides,

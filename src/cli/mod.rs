@@ -106,7 +106,7 @@ pub fn execute_with(cli: Cli, reg: &Registry) -> Result<(), Error> {
     match cli.command {
         Command::Run {
             scenario,
-            scheme,
+            controller,
             out,
             log,
             json,
@@ -114,7 +114,7 @@ pub fn execute_with(cli: Cli, reg: &Registry) -> Result<(), Error> {
         } => run(
             reg,
             &scenario,
-            scheme.as_deref(),
+            controller.as_deref(),
             out.as_deref(),
             log.options(),
             json,
@@ -122,7 +122,7 @@ pub fn execute_with(cli: Cli, reg: &Registry) -> Result<(), Error> {
         ),
         Command::Compare {
             scenario,
-            schemes,
+            controllers,
             out_dir,
             log,
             batch,
@@ -130,7 +130,7 @@ pub fn execute_with(cli: Cli, reg: &Registry) -> Result<(), Error> {
         } => compare(
             reg,
             &scenario,
-            &reg.pick(&schemes)?,
+            &reg.pick(&controllers)?,
             out_dir.as_deref(),
             log.options(),
             batch.size(),
@@ -171,12 +171,12 @@ pub fn execute_with(cli: Cli, reg: &Registry) -> Result<(), Error> {
             scenario,
             out_dir,
             no_logs,
-            schemes,
+            controllers,
             margins,
         } => reproduce(
             reg,
             &scenario,
-            &reg.pick(&schemes)?,
+            &reg.pick(&controllers)?,
             &out_dir,
             no_logs,
             margins.as_deref(),

@@ -266,7 +266,7 @@ impl super::args::RobustnessArgs {
         robustness(
             reg,
             &self.dir,
-            &reg.pick(&self.schemes)?,
+            &reg.pick(&self.controllers)?,
             &self.suite_set.resolve()?,
             self.batch.size(),
             self.json,
@@ -281,7 +281,7 @@ impl super::args::MarginsArgs {
         margins(
             reg,
             &self.dir,
-            (&reg.pick_learning(&self.schemes)?, baseline.as_ref()),
+            (&reg.pick_learning(&self.controllers)?, baseline.as_ref()),
             &self.suite_set.resolve()?,
             self.out_dir.as_deref(),
             (self.batch.size(), self.grid.options()),
@@ -299,7 +299,7 @@ impl super::args::TuneArgs {
             Tuning {
                 objective: self.objective,
                 min_margin: self.min_margin,
-                controllers: &reg.pick_learning(&self.schemes)?,
+                controllers: &reg.pick_learning(&self.controllers)?,
                 overrides: &self.suite_set.resolve()?,
                 out: self.out.as_deref(),
                 base: self.base.as_deref(),

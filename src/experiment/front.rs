@@ -33,8 +33,8 @@ pub struct SuiteStats {
     pub binding_ratio: String,
 }
 
-/// The statistics of `controller` at grid rate `eta` over the rows of one suite.
-pub fn suite_stats(rows: &[Margin], controller: ControllerId, eta: f64) -> SuiteStats {
+/// The statistics of `controller` at grid rate `rate` over the rows of one suite.
+pub fn suite_stats(rows: &[Margin], controller: ControllerId, rate: f64) -> SuiteStats {
     let mine: Vec<&Margin> = rows.iter().filter(|m| m.controller == controller).collect();
     let kept: Vec<&&Margin> = mine.iter().filter(|m| m.converges_anywhere).collect();
     let worst = |f: &dyn Fn(&Margin) -> f64| {
@@ -43,9 +43,9 @@ pub fn suite_stats(rows: &[Margin], controller: ControllerId, eta: f64) -> Suite
             .max_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap_or((f64::INFINITY, String::new()))
     };
-    let (worst_regret, binding) = worst(&|m| regret_at(m, eta));
-    let (worst_ratio, binding_ratio) = worst(&|m| ratio_at(m, eta));
-    let mut regrets: Vec<f64> = kept.iter().map(|m| regret_at(m, eta)).collect();
+    let (worst_regret, binding) = worst(&|m| regret_at(m, rate));
+    let (worst_ratio, binding_ratio) = worst(&|m| ratio_at(m, rate));
+    let mut regrets: Vec<f64> = kept.iter().map(|m| regret_at(m, rate)).collect();
     SuiteStats {
         scenarios: mine.len(),
         excluded: mine
@@ -55,7 +55,7 @@ pub fn suite_stats(rows: &[Margin], controller: ControllerId, eta: f64) -> Suite
             .collect(),
         converged: mine
             .iter()
-            .filter(|m| m.probes.iter().any(|p| p.eta == eta && !p.diverged))
+            .filter(|m| m.probes.iter().any(|p| p.rate == rate && !p.diverged))
             .count(),
         worst_regret,
         binding,
@@ -68,11 +68,12 @@ pub fn suite_stats(rows: &[Margin], controller: ControllerId, eta: f64) -> Suite
 /// One rate of one controller, judged on both suites.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Setting {
-    /// The controller.
-    #[serde(rename = "scheme")]
+    /// The controller (read also from its old key, `scheme`).
+    #[serde(alias = "scheme")]
     pub controller: ControllerId,
-    /// The rate.
-    pub eta: f64,
+    /// The rate (read also from its old key, `eta`).
+    #[serde(alias = "eta")]
+    pub rate: f64,
     /// The smallest margin to the stability edge over the tuning suite (0 where it does not work).
     pub min_margin: f64,
     /// The scenario of the tuning suite where that margin is smallest.
@@ -111,19 +112,19 @@ pub fn settings(
         .collect();
     let mut out: Vec<Setting> = grid
         .iter()
-        .map(|&eta| {
+        .map(|&rate| {
             let (min_margin, tightest) = mine
                 .iter()
-                .map(|m| (margin_at(m, eta), m.scenario.clone()))
+                .map(|m| (margin_at(m, rate), m.scenario.clone()))
                 .min_by(|a, b| a.0.total_cmp(&b.0))
                 .unwrap_or((0.0, String::new()));
             Setting {
                 controller,
-                eta,
+                rate,
                 min_margin,
                 tightest,
-                tuning: suite_stats(tuning, controller, eta),
-                held_out: suite_stats(held_out, controller, eta),
+                tuning: suite_stats(tuning, controller, rate),
+                held_out: suite_stats(held_out, controller, rate),
                 on_front: false,
             }
         })
@@ -155,7 +156,7 @@ pub fn tuned(
         .map(|c| {
             let s = settings(tuning, held_out, grids, c.controller)
                 .into_iter()
-                .find(|s| s.eta == c.eta)
+                .find(|s| s.rate == c.rate)
                 .expect("the choice is a grid rate");
             (c, s)
         })
@@ -214,7 +215,7 @@ mod tests {
             ],
         )];
         let s = settings(&tuning, &held, &grids, ControllerId::new("u"));
-        let at = |eta: f64| s.iter().find(|x| x.eta == eta).unwrap();
+        let at = |rate: f64| s.iter().find(|x| x.rate == rate).unwrap();
         // 0.1: regrets a 4, b 2.5, h 2; margin 4 (a: 0.4/0.1).
         let x = at(0.1);
         assert_eq!((x.min_margin, x.tightest.as_str()), (4.0, "a"));
@@ -240,10 +241,10 @@ mod tests {
         );
         // 0.2: margin 2, worst regret max(2, 1.5, 1) = 2. The front: 0.1 (margin 4, regret 4)
         // and 0.2 (2, 2); 0.4 (1, 10) is dominated by 0.2, 0.8 diverges.
-        let front: Vec<f64> = s.iter().filter(|x| x.on_front).map(|x| x.eta).collect();
+        let front: Vec<f64> = s.iter().filter(|x| x.on_front).map(|x| x.rate).collect();
         assert_eq!(front, [0.1, 0.2]);
         // Tuned for regret under a margin of 2 on the tuning suite: 0.2.
         let t = tuned(&tuning, &held, &grids, 2.0);
-        assert_eq!((t[0].0.eta, t[0].1.worst_regret()), (0.2, 2.0));
+        assert_eq!((t[0].0.rate, t[0].1.worst_regret()), (0.2, 2.0));
     }
 }

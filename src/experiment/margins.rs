@@ -1,10 +1,10 @@
 //! Stability margins: for every learning controller (the four NN schemes; the baselines' γ and f
-//! take η's place) and every scenario of a suite, the interval of learning rates η that work (the
+//! take η's place) and every scenario of a suite, the interval of learning rates that work (the
 //! run does not diverge and ends below a baseline's late error: computed torque's unless
-//! [`margins_against`] names another), the best error inside it, how far the scenario's own η sits from its top edge, and its regret: the
-//! late error at the own η over that best.
+//! [`margins_against`] names another), the best error inside it, how far the scenario's own rate sits from its top edge, and its regret: the
+//! late error at the own rate over that best.
 //!
-//! A log grid is scanned first (every scheme and scenario at once, in parallel), then both edges
+//! A log grid is scanned first (every controller and scenario at once, in parallel), then both edges
 //! of each working interval are refined by geometric bisection, all pairs together, round by
 //! round. Everything goes through [`run_many`](super::run_many), so the result does not depend on
 //! the number of threads.
@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// The scan's settings. Each controller's range comes from its spec ([`crate::registry::RateSpec`]:
-/// η over [1e-5, 1e2] for the four schemes and `adaptive`'s γ, `lewis`'s f over [1e-2, 1e5]).
+/// rate over [1e-5, 1e2] for the four schemes and `adaptive`'s γ, `lewis`'s f over [1e-2, 1e5]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MarginOptions {
     /// Points per decade of each controller's grid.
@@ -73,8 +73,9 @@ pub fn log_grid(lo: f64, hi: f64, per_decade: usize) -> Vec<f64> {
 /// One run of the scan.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Probe {
-    /// The learning rate.
-    pub eta: f64,
+    /// The learning rate (read also from its old key, `eta`).
+    #[serde(alias = "eta")]
+    pub rate: f64,
     /// Late RMS error, in m (NaN if the run diverged; `null` in JSON).
     #[serde(with = "crate::sim::metrics::nan_as_null")]
     pub rms_error_late_m: f64,
@@ -88,13 +89,14 @@ pub struct Probe {
 /// --json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Margin {
-    /// The controller (its key keeps its first name, `scheme`).
-    #[serde(rename = "scheme")]
+    /// The controller (read also from its old key, `scheme`).
+    #[serde(alias = "scheme")]
     pub controller: ControllerId,
     /// The scenario's name.
     pub scenario: String,
-    /// The scenario's own η for this scheme.
-    pub eta_own: f64,
+    /// The scenario's own rate for this controller.
+    #[serde(alias = "eta_own")]
+    pub rate_own: f64,
     /// The controller whose late error is the bar to beat (ct unless `--baseline` names another;
     /// files written before the baseline was a parameter have none, and it was ct).
     #[serde(default = "ct_id")]
@@ -107,32 +109,35 @@ pub struct Margin {
         with = "crate::sim::metrics::nan_as_null"
     )]
     pub baseline_rms_error_late_m: f64,
-    /// Lowest η of the working interval (the one holding `eta_own`, else the best one); `null`
-    /// when no η works.
-    pub eta_low: Option<f64>,
-    /// Highest η of that interval: the stability edge.
-    pub eta_high: Option<f64>,
-    /// The η with the lowest late error inside that interval.
-    pub eta_best: Option<f64>,
+    /// Lowest rate of the working interval (the one holding `rate_own`, else the best one); `null`
+    /// when no rate works.
+    #[serde(alias = "eta_low")]
+    pub rate_low: Option<f64>,
+    /// Highest rate of that interval: the stability edge.
+    #[serde(alias = "eta_high")]
+    pub rate_high: Option<f64>,
+    /// The rate with the lowest late error inside that interval.
+    #[serde(alias = "eta_best")]
+    pub rate_best: Option<f64>,
     /// That lowest late error, in m.
     pub rms_error_late_best_m: Option<f64>,
-    /// `eta_high / eta_own`: how many times the scenario's η may grow before it stops working
+    /// `rate_high / rate_own`: how many times the scenario's rate may grow before it stops working
     /// (below 1: it does not work at all).
     pub margin: Option<f64>,
-    /// The late RMS error at the scenario's own η, in m (`null` when that run diverged).
+    /// The late RMS error at the scenario's own rate, in m (`null` when that run diverged).
     pub rms_error_late_own_m: Option<f64>,
-    /// Regret: `rms_error_late_own_m / rms_error_late_best_m`, how many times the own η's late
-    /// error exceeds the best of the scan (below 1 when the own η, off the grid, beats it);
-    /// `null` when the own run diverged (regret ∞) or no η works (no best).
+    /// Regret: `rms_error_late_own_m / rms_error_late_best_m`, how many times the own rate's late
+    /// error exceeds the best of the scan (below 1 when the own rate, off the grid, beats it);
+    /// `null` when the own run diverged (regret ∞) or no rate works (no best).
     pub regret: Option<f64>,
-    /// True when some η of the grid works.
+    /// True when some rate of the grid works.
     pub converges_anywhere: bool,
     /// Every working interval found on the grid, as (low, high); more than one when the working
     /// set is not one interval.
     pub intervals: Vec<(f64, f64)>,
-    /// True when `eta_high` is the top of the grid (the interval may go on above it).
+    /// True when `rate_high` is the top of the grid (the interval may go on above it).
     pub open_above: bool,
-    /// Every run made, grid and refinement, sorted by η.
+    /// Every run made, grid and refinement, sorted by rate.
     pub probes: Vec<Probe>,
 }
 
@@ -141,17 +146,17 @@ fn ct_id() -> ControllerId {
     ControllerId::new("ct")
 }
 
-/// The scenario with controller `c` at learning rate `eta`.
-fn with_eta(sc: &Scenario, c: &ControllerSpec, eta: f64) -> Scenario {
+/// The scenario with controller `c` at learning rate `rate`.
+fn with_rate(sc: &Scenario, c: &ControllerSpec, rate: f64) -> Scenario {
     let mut sc = sc.clone();
-    c.set_rate(&mut sc, eta);
+    c.set_rate(&mut sc, rate);
     sc
 }
 
 /// A scenario of the scan and a controller scanned on it.
 type Pair<'a> = (usize, &'a ControllerSpec);
 
-/// Run `(pair, η)` probes, all in one parallel batch.
+/// Run `(pair, rate)` probes, all in one parallel batch.
 fn probe_all(
     pairs: &[Pair<'_>],
     scenarios: &[Scenario],
@@ -161,7 +166,7 @@ fn probe_all(
 ) -> Result<Vec<Probe>> {
     let built: Vec<Scenario> = jobs
         .iter()
-        .map(|&(p, eta)| with_eta(&scenarios[pairs[p].0], pairs[p].1, eta))
+        .map(|&(p, rate)| with_rate(&scenarios[pairs[p].0], pairs[p].1, rate))
         .collect();
     probe_built(pairs, ct, jobs, &built, par)
 }
@@ -198,7 +203,7 @@ fn probe_built(
     let out = summarize_many(&cases, par)?;
     out.into_iter()
         .zip(jobs)
-        .map(|(s, &(p, eta))| {
+        .map(|(s, &(p, rate))| {
             let s = s.ok_or_else(|| Error::interrupted("a case did not run"))?;
             let late = if s.diverged {
                 f64::NAN
@@ -206,7 +211,7 @@ fn probe_built(
                 s.rms_error_late_m
             };
             Ok(Probe {
-                eta,
+                rate,
                 rms_error_late_m: late,
                 diverged: s.diverged,
                 works: !s.diverged && late < ct[pairs[p].0],
@@ -235,7 +240,7 @@ fn runs_of_working(probes: &[Probe]) -> Vec<(usize, usize)> {
     out
 }
 
-/// A bracket being refined: the working η and the failing η beside it.
+/// A bracket being refined: the working rate and the failing rate beside it.
 #[derive(Clone, Copy, Debug)]
 struct Edge {
     pair: usize,
@@ -316,15 +321,15 @@ pub fn margins_against(
             if a > 0 {
                 edges.push(Edge {
                     pair: p,
-                    works: g[a].eta,
-                    fails: g[a - 1].eta,
+                    works: g[a].rate,
+                    fails: g[a - 1].rate,
                 });
             }
             if b + 1 < g.len() {
                 edges.push(Edge {
                     pair: p,
-                    works: g[b].eta,
-                    fails: g[b + 1].eta,
+                    works: g[b].rate,
+                    fails: g[b + 1].rate,
                 });
             }
         }
@@ -348,9 +353,9 @@ pub fn margins_against(
         let got = probe_all(&pairs, scenarios, &bar, &jobs, par)?;
         for (&k, pr) in open.iter().zip(got) {
             if pr.works {
-                edges[k].works = pr.eta;
+                edges[k].works = pr.rate;
             } else {
-                edges[k].fails = pr.eta;
+                edges[k].fails = pr.rate;
             }
             probes[edges[k].pair].push(pr);
         }
@@ -373,12 +378,12 @@ pub fn margins_against(
         .collect())
 }
 
-/// The working interval to report: the one holding the scenario's own η, else the one with the
+/// The working interval to report: the one holding the scenario's own rate, else the one with the
 /// lowest late error.
 fn choose(runs: &[(usize, usize)], g: &[Probe], own: f64) -> Option<(usize, usize)> {
     let holds = runs
         .iter()
-        .find(|&&(a, b)| g[a].eta <= own * (1.0 + 1e-9) && own <= g[b].eta * (1.0 + 1e-9));
+        .find(|&&(a, b)| g[a].rate <= own * (1.0 + 1e-9) && own <= g[b].rate * (1.0 + 1e-9));
     holds.copied().or_else(|| {
         runs.iter().copied().min_by(|x, y| {
             let best = |r: (usize, usize)| {
@@ -409,12 +414,12 @@ fn summarise(
     let runs = runs_of_working(grid);
     let own = s.rate_on(sc).unwrap_or(f64::NAN);
     let mut sorted = probes.to_vec();
-    sorted.sort_by(|a, b| a.eta.total_cmp(&b.eta));
+    sorted.sort_by(|a, b| a.rate.total_cmp(&b.rate));
     let (mut lo, mut hi) = (None, None);
     let mut open_above = false;
     if let Some((a, b)) = main {
-        lo = Some(grid[a].eta);
-        hi = Some(grid[b].eta);
+        lo = Some(grid[a].rate);
+        hi = Some(grid[b].rate);
         open_above = b + 1 == grid.len();
         for e in edges.iter().filter(|e| e.pair == p) {
             if e.fails < e.works {
@@ -427,7 +432,7 @@ fn summarise(
     let best = match (lo, hi) {
         (Some(l), Some(h)) => sorted
             .iter()
-            .filter(|x| x.works && x.eta >= l && x.eta <= h)
+            .filter(|x| x.works && x.rate >= l && x.rate <= h)
             .min_by(|a, b| a.rms_error_late_m.total_cmp(&b.rms_error_late_m))
             .copied(),
         _ => None,
@@ -435,12 +440,12 @@ fn summarise(
     Margin {
         controller: s.id(),
         scenario: sc.name.clone(),
-        eta_own: own,
+        rate_own: own,
         baseline,
         baseline_rms_error_late_m: bar,
-        eta_low: lo,
-        eta_high: hi,
-        eta_best: best.map(|b| b.eta),
+        rate_low: lo,
+        rate_high: hi,
+        rate_best: best.map(|b| b.rate),
         rms_error_late_best_m: best.map(|b| b.rms_error_late_m),
         margin: hi.map(|h| h / own),
         rms_error_late_own_m: (!at_own.diverged).then_some(at_own.rms_error_late_m),
@@ -451,7 +456,7 @@ fn summarise(
         converges_anywhere: !runs.is_empty(),
         intervals: runs
             .iter()
-            .map(|&(a, b)| (grid[a].eta, grid[b].eta))
+            .map(|&(a, b)| (grid[a].rate, grid[b].rate))
             .collect(),
         open_above,
         probes: sorted,
@@ -474,9 +479,9 @@ mod tests {
 
     #[test]
     fn working_runs_and_the_interval_holding_the_own_eta() {
-        let p = |eta: f64, works: bool| Probe {
-            eta,
-            rms_error_late_m: if works { 1.0 / eta } else { f64::NAN },
+        let p = |rate: f64, works: bool| Probe {
+            rate,
+            rms_error_late_m: if works { 1.0 / rate } else { f64::NAN },
             diverged: !works,
             works,
         };
@@ -491,7 +496,7 @@ mod tests {
         assert_eq!(runs_of_working(&g), [(1, 2), (4, 5)]);
         let runs = runs_of_working(&g);
         assert_eq!(choose(&runs, &g, 2.5), Some((1, 2)));
-        // Outside every interval: the one with the lowest error (1/6 at η = 6).
+        // Outside every interval: the one with the lowest error (1/6 at rate = 6).
         assert_eq!(choose(&runs, &g, 4.0), Some((4, 5)));
         assert_eq!(choose(&[], &g, 4.0), None);
     }

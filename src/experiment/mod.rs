@@ -6,8 +6,9 @@
 //! - [`basis`]: training Neural-Fly's basis on armlab's own runs over randomised conditions;
 //! - [`robustness`]: every controller on every scenario of a suite;
 //! - [`sweep`]: sweep files, their cases, shards and merging;
-//! - [`margins`]: the working interval of η of every scheme on every scenario of a suite;
-//! - [`tune`]: one η per scheme for a whole suite, with a margin to the stability edge;
+//! - [`margins`]: the working interval of the rate of every learning controller on every scenario of a
+//!   suite;
+//! - [`tune`]: one rate per learning controller for a whole suite, with a margin to the stability edge;
 //! - [`front`]: every rate judged on a tuning and a held-out suite, and the margin–regret front;
 //! - [`claims`]: the paper's claims and the README's headline verdicts, decided in one place;
 //! - [`paper`]: every controller recorded on one scenario, and the evidence for the claims.

@@ -1,6 +1,6 @@
-//! Robust tuning: one η per scheme for a whole suite, chosen from the margins scan by an
+//! Robust tuning: one rate per controller for a whole suite, chosen from the margins scan by an
 //! objective over every scenario (the worst or the median late error relative to ct, or the worst
-//! regret against the scenario's best rate, a diverged run counting as the worst), among the η
+//! regret against the scenario's best rate, a diverged run counting as the worst), among the rates
 //! that keep a given margin to the stability edge in every scenario.
 
 use super::margins::{Grids, Margin};
@@ -47,35 +47,36 @@ impl std::str::FromStr for Objective {
     }
 }
 
-/// The η chosen for one controller, and why.
+/// The rate chosen for one controller, and why.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Choice {
-    /// The controller (its key keeps its first name, `scheme`).
-    #[serde(rename = "scheme")]
+    /// The controller (read also from its old key, `scheme`).
+    #[serde(alias = "scheme")]
     pub controller: ControllerId,
-    /// The chosen η.
-    pub eta: f64,
+    /// The chosen rate (read also from its old key, `eta`).
+    #[serde(alias = "eta")]
+    pub rate: f64,
     /// What was minimised.
     pub by: Objective,
     /// The objective at it: worst or median late-error ratio to ct, or worst regret (∞ if a run
     /// diverged).
     pub objective: f64,
-    /// The smallest margin to the stability edge over the suite at this η (`eta_high / eta`).
+    /// The smallest margin to the stability edge over the suite at this rate (`rate_high / rate`).
     pub min_margin: f64,
     /// The scenario where that margin is smallest.
     pub tightest: String,
-    /// True when this η keeps the required margin in every scenario; false when no η of the grid
+    /// True when this rate keeps the required margin in every scenario; false when no rate of the grid
     /// does, and this is the one with the largest smallest margin instead.
     pub feasible: bool,
     /// True when not even that works in every scenario (its smallest margin is 0): the fragment
-    /// then keeps the base's rate rather than write one that fails somewhere, and `eta`,
+    /// then keeps the base's rate rather than write one that fails somewhere, and `rate`,
     /// `objective`, `min_margin` and `tightest` are the base's rate and its results.
     pub kept_base: bool,
     /// When the base's rate is kept, the grid's best rate, which failed somewhere; `None` when
     /// no rate of the grid works on any scenario of the suite (nothing to name).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grid_best: Option<f64>,
-    /// Scenarios left out of the choice because no η of the grid works there at all (a joint
+    /// Scenarios left out of the choice because no rate of the grid works there at all (a joint
     /// limit, say): no rate can be tuned for them, and they would decide every objective alike.
     pub excluded: Vec<String>,
 }
@@ -94,11 +95,11 @@ impl Choice {
     }
 }
 
-/// The ratio of a scheme's late error to ct's at grid point `eta` on one scenario (∞ diverged).
-pub fn ratio_at(m: &Margin, eta: f64) -> f64 {
+/// The ratio of a controller's late error to ct's at grid point `rate` on one scenario (∞ diverged).
+pub fn ratio_at(m: &Margin, rate: f64) -> f64 {
     m.probes
         .iter()
-        .find(|p| p.eta == eta)
+        .find(|p| p.rate == rate)
         .map(|p| {
             if p.diverged {
                 f64::INFINITY
@@ -109,36 +110,36 @@ pub fn ratio_at(m: &Margin, eta: f64) -> f64 {
         .unwrap_or(f64::INFINITY)
 }
 
-/// The regret of grid point `eta` on one scenario: its late error over the best of the scan
+/// The regret of grid point `rate` on one scenario: its late error over the best of the scan
 /// (∞ diverged, or when the scan found no best).
-pub fn regret_at(m: &Margin, eta: f64) -> f64 {
+pub fn regret_at(m: &Margin, rate: f64) -> f64 {
     let best = m.rms_error_late_best_m.unwrap_or(f64::NAN);
     let r = m
         .probes
         .iter()
-        .find(|p| p.eta == eta && !p.diverged)
+        .find(|p| p.rate == rate && !p.diverged)
         .map_or(f64::NAN, |p| p.rms_error_late_m / best);
     if r.is_nan() { f64::INFINITY } else { r }
 }
 
-/// The margin to the stability edge of η on one scenario: the top of the working interval
-/// holding η over η, or 0 when η does not work there.
-pub fn margin_at(m: &Margin, eta: f64) -> f64 {
-    let works = m.probes.iter().any(|p| p.eta == eta && p.works);
+/// The margin to the stability edge of `rate` on one scenario: the top of the working interval
+/// holding `rate` over `rate`, or 0 when `rate` does not work there.
+pub fn margin_at(m: &Margin, rate: f64) -> f64 {
+    let works = m.probes.iter().any(|p| p.rate == rate && p.works);
     if !works {
         return 0.0;
     }
-    // The top of η's own interval: the highest working probe above η with none failing between.
-    let mut top = eta;
-    let mut sorted: Vec<_> = m.probes.iter().filter(|p| p.eta >= eta).collect();
-    sorted.sort_by(|a, b| a.eta.total_cmp(&b.eta));
+    // The top of the rate's own interval: the highest working probe above it with none failing between.
+    let mut top = rate;
+    let mut sorted: Vec<_> = m.probes.iter().filter(|p| p.rate >= rate).collect();
+    sorted.sort_by(|a, b| a.rate.total_cmp(&b.rate));
     for p in sorted {
         if !p.works {
             break;
         }
-        top = p.eta;
+        top = p.rate;
     }
-    top / eta
+    top / rate
 }
 
 /// The objective over a suite's ratios: the worst, or the median (nearest rank, as a sweep's
@@ -166,7 +167,7 @@ pub fn check_factor(x: f64) -> std::result::Result<f64, String> {
     }
 }
 
-/// Choose η for every controller of `margins` over its grid in `grids`.
+/// Choose a rate for every controller of `margins` over its grid in `grids`.
 pub fn tune(
     margins: &[Margin],
     grids: &Grids,
@@ -191,23 +192,23 @@ pub fn tune(
                 .iter()
                 .filter(|m| m.controller == s && m.converges_anywhere)
                 .collect();
-            let rate = |eta: f64| {
+            let score = |rate: f64| {
                 let mut r: Vec<f64> = mine
                     .iter()
                     .map(|m| match objective {
-                        Objective::Regret => regret_at(m, eta),
-                        _ => ratio_at(m, eta),
+                        Objective::Regret => regret_at(m, rate),
+                        _ => ratio_at(m, rate),
                     })
                     .collect();
                 let (mm, tight) = mine
                     .iter()
-                    .map(|m| (margin_at(m, eta), m.scenario.clone()))
+                    .map(|m| (margin_at(m, rate), m.scenario.clone()))
                     .min_by(|a, b| a.0.total_cmp(&b.0))
                     .unwrap_or((0.0, String::new()));
-                (aggregate(&mut r, objective), mm, tight, eta)
+                (aggregate(&mut r, objective), mm, tight, rate)
             };
             let grid = grids.get(&s).map(Vec::as_slice).unwrap_or_default();
-            let rated: Vec<_> = grid.iter().map(|&e| rate(e)).collect();
+            let rated: Vec<_> = grid.iter().map(|&e| score(e)).collect();
             let feasible = rated
                 .iter()
                 .filter(|r| r.1 >= min_margin)
@@ -233,7 +234,7 @@ pub fn tune(
                 return Choice {
                     controller: s,
                     by: objective,
-                    eta: all.first().map_or(r.3, |m| m.eta_own),
+                    rate: all.first().map_or(r.3, |m| m.rate_own),
                     objective: objective_at,
                     min_margin: mm,
                     tightest: tight,
@@ -246,7 +247,7 @@ pub fn tune(
             Choice {
                 controller: s,
                 by: objective,
-                eta: r.3,
+                rate: r.3,
                 objective: r.0,
                 min_margin: r.1,
                 tightest: r.2,
@@ -336,7 +337,7 @@ pub fn fragment(
             s,
             "#   {}: {}, objective {:.4}, smallest margin {}× (on {}){}",
             c.controller,
-            c.eta,
+            c.rate,
             c.objective,
             crate::text::short(c.min_margin),
             c.tightest,
@@ -361,7 +362,7 @@ pub fn fragment(
         let Some(spec) = controllers.iter().find(|s| s.id() == c.controller) else {
             continue;
         };
-        for (table, k, v) in rate_entries(sc, spec, c.eta) {
+        for (table, k, v) in rate_entries(sc, spec, c.rate) {
             let mut at = &mut rest;
             for part in table.split('.') {
                 at = at
@@ -384,13 +385,13 @@ pub(crate) mod tests {
     use super::*;
     use crate::experiment::margins::Probe;
 
-    /// A scan of `scheme` on `scenario` against ct's late error of 1 m: `(η, ratio to ct, works)`
+    /// A scan of `controller` on `scenario` against ct's late error of 1 m: `(rate, ratio to ct, works)`
     /// per grid point, a ratio of ∞ meaning the run diverged.
     pub(crate) fn scan(scenario: &str, probes: &[(f64, f64, bool)]) -> Margin {
         let probes: Vec<Probe> = probes
             .iter()
-            .map(|&(eta, ratio, works)| Probe {
-                eta,
+            .map(|&(rate, ratio, works)| Probe {
+                rate,
                 rms_error_late_m: if ratio.is_finite() { ratio } else { f64::NAN },
                 diverged: !ratio.is_finite(),
                 works,
@@ -405,12 +406,12 @@ pub(crate) mod tests {
         Margin {
             controller: ControllerId::new("u"),
             scenario: scenario.into(),
-            eta_own: 0.1,
+            rate_own: 0.1,
             baseline: ControllerId::new("ct"),
             baseline_rms_error_late_m: 1.0,
-            eta_low: None,
-            eta_high: None,
-            eta_best: None,
+            rate_low: None,
+            rate_high: None,
+            rate_best: None,
             rms_error_late_best_m: best,
             margin: None,
             rms_error_late_own_m: None,
@@ -463,26 +464,29 @@ pub(crate) mod tests {
 
     #[test]
     fn the_best_rate_that_keeps_the_margin_everywhere_is_chosen() {
-        // Margins (edge / η): on a 4, 2, 1, 0 and on b 8, 4, 2, 1; a margin of 2 leaves 0.1 and
+        // Margins (edge / rate): on a 4, 2, 1, 0 and on b 8, 4, 2, 1; a margin of 2 leaves 0.1 and
         // 0.2, whose worst ratios are 0.6 and 0.4.
         let c = &tune(&suite(), &opts(), Objective::Worst, 2.0)[0];
-        assert_eq!((c.eta, c.objective, c.min_margin), (0.2, 0.4, 2.0));
+        assert_eq!((c.rate, c.objective, c.min_margin), (0.2, 0.4, 2.0));
         assert_eq!(c.tightest, "a");
         assert!(c.feasible && !c.kept_base && c.shortfall().is_none());
         // The scenario where nothing works is left out and named, not counted as the worst.
         assert_eq!(c.excluded, ["c"]);
         // The median of two is the lower (nearest rank): 0.3 at 0.2 against 0.5 at 0.1.
         let m = &tune(&suite(), &opts(), Objective::Median, 2.0)[0];
-        assert_eq!((m.eta, m.objective), (0.2, 0.3));
+        assert_eq!((m.rate, m.objective), (0.2, 0.3));
         // Without a margin to keep, 0.4 is best (worst ratio 0.3) though it sits at a's edge.
         let free = &tune(&suite(), &opts(), Objective::Worst, 1.0)[0];
-        assert_eq!((free.eta, free.objective, free.min_margin), (0.4, 0.3, 1.0));
+        assert_eq!(
+            (free.rate, free.objective, free.min_margin),
+            (0.4, 0.3, 1.0)
+        );
     }
 
     #[test]
     fn with_no_rate_keeping_the_margin_the_widest_is_taken_if_it_works_everywhere() {
         let c = &tune(&suite(), &opts(), Objective::Worst, 5.0)[0];
-        assert_eq!((c.eta, c.min_margin), (0.1, 4.0));
+        assert_eq!((c.rate, c.min_margin), (0.1, 4.0));
         assert!(!c.feasible && !c.kept_base);
         assert!(c.shortfall().unwrap().contains("widest"));
         // When every rate fails somewhere (d works only where a diverges), the base's is kept.
@@ -502,13 +506,13 @@ pub(crate) mod tests {
         assert!(k.shortfall().unwrap().contains("base's rate is kept"));
         // The rate reported is the one kept, the base's (0.1 in `scan`), and the grid's best
         // (which fails somewhere) is named beside it.
-        assert_eq!(k.eta, 0.1);
+        assert_eq!(k.rate, 0.1);
         assert!(k.grid_best.is_some());
     }
 
     #[test]
     fn when_every_run_diverges_the_base_rate_is_reported_not_the_top_of_the_grid() {
-        // Issue 28: with nothing converging anywhere, tune reported `kept_base` with η = the
+        // Issue 28: with nothing converging anywhere, tune reported `kept_base` with rate = the
         // top of the grid (100 000 for a user's rate) and "best of the grid: 100".
         let all_diverge: Vec<Margin> = ["a", "b"]
             .iter()
@@ -527,7 +531,7 @@ pub(crate) mod tests {
         for objective in [Objective::Worst, Objective::Median, Objective::Regret] {
             let c = &tune(&all_diverge, &opts(), objective, 2.0)[0];
             assert!(c.kept_base && !c.feasible);
-            assert_eq!(c.eta, 0.1, "the base's own rate, not 0.8");
+            assert_eq!(c.rate, 0.1, "the base's own rate, not 0.8");
             assert_eq!(c.grid_best, None);
             assert_eq!(c.objective, INF);
             assert!(
@@ -560,15 +564,15 @@ pub(crate) mod tests {
             ],
         ));
         let w = &tune(&s, &opts(), Objective::Worst, 2.0)[0];
-        assert_eq!((w.eta, w.objective), (0.2, 0.4));
+        assert_eq!((w.rate, w.objective), (0.2, 0.4));
         let r = &tune(&s, &opts(), Objective::Regret, 2.0)[0];
-        assert_eq!((r.eta, r.objective, r.by), (0.1, 2.5, Objective::Regret));
+        assert_eq!((r.rate, r.objective, r.by), (0.1, 2.5, Objective::Regret));
         // Against each scenario's best: a's 0.2 at 0.4 gives regret exactly 1 there.
         assert_eq!(regret_at(&s[0], 0.4), 1.0);
         assert_eq!(regret_at(&s[0], 0.8), f64::INFINITY, "diverged");
         // Without a margin to keep, 0.4's worst regret is 1.5 on b... and 20 on e: 0.1 still.
         let free = &tune(&s, &opts(), Objective::Regret, 1.0)[0];
-        assert_eq!(free.eta, 0.1);
+        assert_eq!(free.rate, 0.1);
         assert_eq!("regret".parse::<Objective>(), Ok(Objective::Regret));
         assert!("best".parse::<Objective>().unwrap_err().contains("regret"));
     }
@@ -586,6 +590,6 @@ pub(crate) mod tests {
         )];
         let c = &tune(&s, &opts(), Objective::Worst, 2.0)[0];
         // 0.8 is the edge itself (margin 1); of 0.1, 0.2 and 0.4 (margins 8, 4, 2) the largest.
-        assert_eq!((c.eta, c.min_margin), (0.4, 2.0));
+        assert_eq!((c.rate, c.min_margin), (0.4, 2.0));
     }
 }

@@ -166,7 +166,7 @@ impl<const N: usize> RecordTopics<N> {
         fields: &[
             time_field!(),
             Field {
-                name: "scheme",
+                name: "controller",
                 kind: Kind::Text,
                 doc: "controller name",
                 get: |r: &Record<N>| Value::Text(r.controller.name()),

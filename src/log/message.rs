@@ -247,7 +247,7 @@ mod tests {
         assert_eq!(js["qd"][1].as_f64(), Some(r.qd[1]));
         assert_eq!(cart["x"][0].as_f64(), Some(r.x[0]));
         assert_eq!(ctl["v"][1].as_f64(), Some(r.cmd.v[1]));
-        assert_eq!(ctl["scheme"], "u");
+        assert_eq!(ctl["controller"], "u");
         // A finite record names nothing.
         let mut names = Vec::new();
         enc.record(&rec.records[3], |c, data| {

@@ -10,7 +10,7 @@
 //! | --- | --- | --- |
 //! | `/arm/joint_state` | `armlab.JointState` | `t`, `q`, `qd`, `tau` (the torque applied from `t` to the next instant) |
 //! | `/arm/cartesian` | `armlab.Cartesian` | `t`, `x`, `xd`, `x_des`, `xd_des`, `xdd_des`, `e`, `e_norm` |
-//! | `/controller` | `armlab.Controller` | `t`, `scheme`, `v`, `phi`, `u`, `f`, `tau_cmd`, `singular`, `param_norm` |
+//! | `/controller` | `armlab.Controller` | `t`, `controller`, `v`, `phi`, `u`, `f`, `tau_cmd`, `singular`, `param_norm` |
 //! | `/events` | `armlab.Event` | `t`, `kind`, `detail` |
 //! | `/tf` | `foxglove.FrameTransforms` | `world` → `link1` → `link2` → `ee` at every logged instant |
 //! | `/scene` | `foxglove.SceneUpdate` | once at t = 0: the links (locked to their frames) and the desired path |
@@ -19,7 +19,7 @@
 //! included. The readers ([`read`]) hand messages out in a JSON form, where a non-finite field is
 //! left out and named in the message's `nonfinite` list (see [`fields::Kind::Number`]). Message
 //! log and publish times are round(t · 10⁹) ns. Metadata
-//! records: `scenario` (`toml`), `versions`, `seed`, `run` (`scheme`, `log_every`) and, at the
+//! records: `scenario` (`toml`), `versions`, `seed`, `run` (`controller`, `log_every`) and, at the
 //! end, `summary` (the [`Summary`] fields as text, without the wall-clock ones). The same scenario
 //! and seed give a byte-identical file.
 //!

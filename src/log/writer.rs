@@ -92,23 +92,23 @@ pub struct McapSink<const N: usize = LINKS> {
 }
 
 impl<const N: usize> McapSink<N> {
-    /// Start logging a run of `scheme` on `scenario` (an arm of N links) to `path`, one record in
+    /// Start logging a run of `controller` on `scenario` (an arm of N links) to `path`, one record in
     /// `log_every`, with the default flush interval.
     pub fn create(
         path: &Path,
         scenario: &Scenario,
-        scheme: ControllerId,
+        controller: ControllerId,
         log_every: usize,
     ) -> anyhow::Result<Self> {
-        Self::create_with(path, scenario, scheme, LogOptions::every(log_every))
+        Self::create_with(path, scenario, controller, LogOptions::every(log_every))
     }
 
-    /// Start logging a run of `scheme` on `scenario` to `path` (written to a partial file of its
+    /// Start logging a run of `controller` on `scenario` to `path` (written to a partial file of its
     /// own, `path.<pid>.<n>.partial`, and renamed once finalised; see [`file`]).
     pub fn create_with(
         path: &Path,
         scenario: &Scenario,
-        scheme: ControllerId,
+        controller: ControllerId,
         opts: LogOptions,
     ) -> anyhow::Result<Self> {
         let log_every = opts.log_every;
@@ -136,7 +136,7 @@ impl<const N: usize> McapSink<N> {
                 "run",
                 &[
                     ("scenario", scenario.name.clone()),
-                    ("scheme", scheme.name().into()),
+                    ("controller", controller.name().into()),
                     ("log_every", log_every.to_string()),
                     (
                         "control_period_s",

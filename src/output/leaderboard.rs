@@ -64,7 +64,7 @@ pub fn margin(m: &Option<MarginSummary>, delay: bool) -> String {
 
 /// One row of the main table.
 fn row(r: &BoardRow) -> String {
-    let insensitive = match r.eta_insensitive {
+    let insensitive = match r.rate_insensitive {
         Some([k, n]) => format!("{k}/{n}"),
         None => "—".into(),
     };

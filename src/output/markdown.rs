@@ -99,14 +99,14 @@ fn robustness_table(rows: &[RobustnessRow]) -> String {
     out
 }
 
-/// The aggregate table, plus, for a one-axis sweep, the late error at every axis value per scheme
-/// and each scheme's best value.
+/// The aggregate table, plus, for a one-axis sweep, the late error at every axis value per controller
+/// and each controller's best value.
 fn sweep_table(out: &SweepOutput) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "sweep `{}`: {} cases", out.name, out.results.len());
     let _ = writeln!(
         s,
-        "| scheme | cases | median late RMS (mm) | p95 late RMS (mm) | median ratio to ct | diverged |"
+        "| controller | cases | median late RMS (mm) | p95 late RMS (mm) | median ratio to ct | diverged |"
     );
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
     for a in aggregate(out) {
@@ -130,10 +130,10 @@ fn sweep_table(out: &SweepOutput) -> String {
     s
 }
 
-/// For a one-axis sweep: the late error at every axis value per scheme, and each scheme's best.
+/// For a one-axis sweep: the late error at every axis value per controller, and each controller's best.
 fn one_axis_table(out: &SweepOutput) -> String {
     let mut s = String::new();
-    let schemes: Vec<_> = aggregate(out).iter().map(|a| a.controller).collect();
+    let controllers: Vec<_> = aggregate(out).iter().map(|a| a.controller).collect();
     let mut values: Vec<String> = Vec::new();
     for r in &out.results {
         if !values.contains(&r.case.values[0].1) {
@@ -142,13 +142,13 @@ fn one_axis_table(out: &SweepOutput) -> String {
     }
     let _ = writeln!(s, "\nlate RMS (mm) by `{}`:", out.axes[0]);
     let _ = write!(s, "| value |");
-    for sc in &schemes {
+    for sc in &controllers {
         let _ = write!(s, " {sc} |");
     }
-    let _ = writeln!(s, "\n|---:|{}", "---:|".repeat(schemes.len()));
+    let _ = writeln!(s, "\n|---:|{}", "---:|".repeat(controllers.len()));
     for v in &values {
         let _ = write!(s, "| {v} |");
-        for sc in &schemes {
+        for sc in &controllers {
             let cell = out
                 .results
                 .iter()
@@ -161,9 +161,9 @@ fn one_axis_table(out: &SweepOutput) -> String {
     }
     let _ = writeln!(
         s,
-        "best value per scheme (lowest late RMS, diverged runs excluded):"
+        "best value per controller (lowest late RMS, diverged runs excluded):"
     );
-    for sc in &schemes {
+    for sc in &controllers {
         if let Some(best) = out
             .results
             .iter()
@@ -185,18 +185,18 @@ fn one_axis_table(out: &SweepOutput) -> String {
     s
 }
 
-/// The margins scan as a table: one row per scheme and scenario.
+/// The margins scan as a table: one row per controller and scenario.
 pub fn margins_table(m: &[crate::experiment::margins::Margin]) -> String {
     let mut s = String::new();
     let bar = m.first().map_or("ct", |r| r.baseline.name());
     let _ = writeln!(
         s,
-        "| scenario | scheme | own rate | working rate | best rate | best late RMS (mm) | {bar} late RMS (mm) | margin | regret |"
+        "| scenario | controller | own rate | working rate | best rate | best late RMS (mm) | {bar} late RMS (mm) | margin | regret |"
     );
     let _ = writeln!(s, "|---|---|---:|---|---:|---:|---:|---:|---:|");
     let num = |x: Option<f64>| x.map(crate::text::short).unwrap_or_else(|| "—".into());
     for r in m {
-        let working = match (r.eta_low, r.eta_high) {
+        let working = match (r.rate_low, r.rate_high) {
             (Some(a), Some(b)) => format!(
                 "{} … {}{}{}",
                 crate::text::short(a),
@@ -215,8 +215,8 @@ pub fn margins_table(m: &[crate::experiment::margins::Margin]) -> String {
             "| {} | {} | {} | {working} | {} | {} | {:.3} | {} | {} |",
             r.scenario,
             r.controller,
-            crate::text::short(r.eta_own),
-            num(r.eta_best),
+            crate::text::short(r.rate_own),
+            num(r.rate_best),
             r.rms_error_late_best_m
                 .map(|x| format!("{:.4}", x * 1e3))
                 .unwrap_or_else(|| "—".into()),
@@ -244,7 +244,7 @@ pub fn tune_table(c: &[crate::experiment::tune::Choice]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| scheme | η | objective | smallest margin | on | keeps the margin |"
+        "| controller | rate | objective | smallest margin | on | keeps the margin |"
     );
     let _ = writeln!(s, "|---|---:|---:|---:|---|---|");
     for x in c {
@@ -256,11 +256,11 @@ pub fn tune_table(c: &[crate::experiment::tune::Choice]) -> String {
             // base's rate instead, and the table says so in both columns.
             if x.kept_base {
                 match x.grid_best {
-                    Some(g) => format!("base's {} (best of the grid: {g})", x.eta),
-                    None => format!("base's {} (no rate of the grid works anywhere)", x.eta),
+                    Some(g) => format!("base's {} (best of the grid: {g})", x.rate),
+                    None => format!("base's {} (no rate of the grid works anywhere)", x.rate),
                 }
             } else {
-                x.eta.to_string()
+                x.rate.to_string()
             },
             x.objective,
             match x.by {

@@ -36,7 +36,7 @@ use crate::sim::Summary;
 /// sc.timing.duration_s = 0.5;
 /// let rows = compare(&sc, Registry::builtin().all()).unwrap();
 /// assert_eq!(Markdown.summaries(&rows).lines().count(), 2 + rows.len());
-/// assert!(Csv.summaries(&rows).starts_with("scenario,scheme,rms_error_m,"));
+/// assert!(Csv.summaries(&rows).starts_with("scenario,controller,rms_error_m,"));
 /// ```
 pub trait Exporter {
     /// Run summaries, one per controller (`compare`, `run`).

@@ -4,7 +4,7 @@
 use super::chart::{Chart, Note, Panel, Series};
 use super::figures::{Drawn, Runs, xy};
 use super::geometry::{bbox, fit_equal, pad, thin};
-use super::style::{Dash, INK, Mark, Pen, scheme_pen};
+use super::style::{Dash, INK, Mark, Pen, controller_pen};
 use crate::control::NnScheme;
 use crate::registry::ControllerSpec;
 use crate::sim::{CONVERGE_THRESHOLD_M, Record, Recorder};
@@ -22,7 +22,7 @@ pub(super) fn error_norm<const N: usize>(r: &Runs<'_, N>) -> Option<Drawn> {
     for (i, (s, rec)) in r.runs.iter().enumerate() {
         let pts = rec.records.iter().map(|x| (x.t_s, x.e_norm)).collect();
         p.series.push(
-            Series::new(s.label(r.sc), thin(pts, 4000), scheme_pen(s))
+            Series::new(s.label(r.sc), thin(pts, 4000), controller_pen(s))
                 .marks(10, (0.1 + 0.13 * i as f64) % 1.0),
         );
     }
@@ -107,7 +107,7 @@ fn phi_panel<const N: usize>(spec: &ControllerSpec, rec: &Recorder<N>, t_clip: f
         thin(rec.records.iter().map(|x| (x.t_s, f(x))).collect(), 3000)
     };
     p.series
-        .push(Series::new("‖Φ‖", col(&|x| x.cmd.phi.norm()), scheme_pen(spec)).marks(8, 0.5));
+        .push(Series::new("‖Φ‖", col(&|x| x.cmd.phi.norm()), controller_pen(spec)).marks(8, 0.5));
     p.series.push(Series::new(
         "Φ₁ (x)",
         col(&|x| x.cmd.phi[0]),

@@ -4,7 +4,7 @@
 use super::chart::{Chart, Panel, Series};
 use super::extra;
 use super::geometry::{bbox, fit_equal, pad, thin};
-use super::style::{DESIRED, Dash, INK, Mark, Pen, scheme_pen};
+use super::style::{DESIRED, Dash, INK, Mark, Pen, controller_pen};
 use crate::control::NnScheme;
 use crate::experiment::claims::{Judgement, LEARNED_FRACTION, rms, settle_time};
 use crate::experiment::paper::Recorded;
@@ -223,7 +223,7 @@ fn tracking_panels<const N: usize>(
     let s = spec.name();
     let pen = Pen {
         width: 2,
-        ..scheme_pen(spec)
+        ..controller_pen(spec)
     }
     .with_mark(Mark::None);
     let desired_pen = Pen::line(DESIRED, 7, Dash::Solid);
@@ -413,7 +413,7 @@ fn fig6_v<const N: usize>(r: &Runs<'_, N>) -> Option<Drawn> {
     }
     for (i, (s, rec)) in nn_runs.iter().enumerate() {
         p.series.push(
-            Series::new(s.label(r.sc), v_series(rec), scheme_pen(s))
+            Series::new(s.label(r.sc), v_series(rec), controller_pen(s))
                 .marks(10, 0.2 + 0.15 * i as f64),
         );
     }

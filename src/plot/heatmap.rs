@@ -1,5 +1,5 @@
 //! A heatmap: rows × columns of coloured cells with a label each, a colour bar, and a mark for
-//! cells without a value. Used for the stability margins of every scheme on every effect, and
+//! cells without a value. Used for the stability margins of every learning controller on every effect, and
 //! their regret.
 
 use super::FONT;
@@ -154,9 +154,9 @@ type Cell = (Option<f64>, String);
 /// A heatmap's cell from a controller's margins row on a scenario (`None`: no row).
 type CellOf<'a> = dyn Fn(Option<&crate::experiment::margins::Margin>) -> Cell + 'a;
 
-/// The stability margins of every scheme (rows) on every scenario (columns): colour is the log
-/// of the margin (the top of the working η interval over the scenario's own η), a cross where no
-/// η of the grid works; under it a second panel, the regret at the own η.
+/// The stability margins of every learning controller (rows) on every scenario (columns): colour
+/// is the log of the margin (the top of the working rate interval over the scenario's own rate),
+/// a cross where no rate of the grid works; under it a second panel, the regret at the own rate.
 pub fn margins_heatmap(
     margins: &[crate::experiment::margins::Margin],
     controllers: &[std::sync::Arc<crate::registry::ControllerSpec>],
@@ -205,7 +205,8 @@ pub fn margins_heatmap(
     let mark_label = mark_label(&rows, controllers);
     let margins_panel = Heatmap {
         size: (1800, 900),
-        title: "Stability margins: how far each scheme's η may grow before it stops working".into(),
+        title: "Stability margins: how far each controller's rate may grow before it stops working"
+            .into(),
         rows: rows.clone(),
         cols: cols.clone(),
         values,

@@ -94,7 +94,9 @@ pub fn plot_log(mcap: &Path, out: &Path) -> anyhow::Result<()> {
         mark_events(&mut e, &events, &err);
     }
     let run = info.metadata.remove("run").unwrap_or_default();
-    let about = match (run.get("scheme"), run.get("scenario")) {
+    // Logs written before the key was `controller` call it `scheme`.
+    let controller = run.get("controller").or_else(|| run.get("scheme"));
+    let about = match (controller, run.get("scenario")) {
         (Some(c), Some(s)) => format!("{c} on {s}, "),
         (Some(c), None) => format!("{c}, "),
         _ => String::new(),

@@ -60,7 +60,7 @@ pub(super) const GRID: RGBColor = RGBColor(232, 232, 232);
 
 /// A controller's pen, from its spec: colour, dash and marker all differ between controllers,
 /// so greyscale prints stay readable.
-pub(super) fn scheme_pen(c: &ControllerSpec) -> Pen {
+pub(super) fn controller_pen(c: &ControllerSpec) -> Pen {
     let p = c.pen();
     Pen::line(RGBColor(p.rgb[0], p.rgb[1], p.rgb[2]), 2, p.dash).with_mark(p.mark)
 }

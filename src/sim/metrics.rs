@@ -34,8 +34,8 @@ pub struct Summary {
     /// Scenario name.
     pub scenario: String,
     /// The controller (`ct`, `tau`, `force`, `u`, `xd`, `oracle`, `adaptive`, `lewis`, or one a
-    /// user registered); in JSON and CSV its key keeps its first name, `scheme`.
-    #[serde(rename = "scheme")]
+    /// user registered); read also from its old key, `scheme`.
+    #[serde(alias = "scheme")]
     pub controller: ControllerId,
     /// RMS of ‖E‖ over the whole run, in m.
     #[serde(with = "nan_as_null")]

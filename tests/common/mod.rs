@@ -161,7 +161,7 @@ pub fn signal(pid: u32, sig: &str) {
     assert!(ok, "kill -{sig} {pid} failed");
 }
 
-/// A sweep file in `dir` over the paper scenario with the rate axis `controller.nn.eta.{scheme}`
+/// A sweep file in `dir` over the paper scenario with the rate axis `controller.nn.eta.{controller}`
 /// at 0.5 and 3.0 for the controllers named, with `set` applied to every case.
 pub fn rate_sweep(dir: &std::path::Path, controllers: &[&str], set: &[&str]) -> PathBuf {
     let base = std::env::current_dir()
@@ -171,7 +171,7 @@ pub fn rate_sweep(dir: &std::path::Path, controllers: &[&str], set: &[&str]) -> 
     std::fs::write(
         &file,
         format!(
-            "base = {:?}\nschemes = {controllers:?}\nset = {set:?}\n[[axes]]\nkey = \"controller.nn.eta.{{scheme}}\"\nvalues = [0.5, 3.0]\n",
+            "base = {:?}\ncontrollers = {controllers:?}\nset = {set:?}\n[[axes]]\nkey = \"controller.nn.eta.{{controller}}\"\nvalues = [0.5, 3.0]\n",
             base.display().to_string()
         ),
     )

@@ -64,6 +64,7 @@ fn topic<M>(t: &Topic<M>) -> String {
             Kind::Vector => "repeated double",
             Kind::Bool => "bool",
             Kind::Text => "string",
+            Kind::Names => "repeated string",
         };
         out += &format!("| `{}` | {kind} | {} |\n", f.name, super::cell(f.doc));
     }

@@ -148,7 +148,7 @@ fn stop_serving(server: LiveServer) {
 pub fn run(
     reg: &Registry,
     scenario: &ScenarioArgs,
-    scheme: Option<&str>,
+    controller: Option<&str>,
     out: Option<&Path>,
     opts: LogOptions,
     json: bool,
@@ -158,7 +158,7 @@ pub fn run(
     if let Some(p) = out {
         output_file(p)?;
     }
-    let controller = reg.find(scheme.unwrap_or(&sc.controller.scheme))?;
+    let controller = reg.find(controller.unwrap_or(&sc.controller.scheme))?;
     reg.check(&sc, &scenario.file_name(), std::slice::from_ref(controller))?;
     let (summary, server) = run_one(&sc, controller, out, opts, live)?;
     if json {

@@ -86,8 +86,8 @@ fn settings(protocol: &Protocol, registry: &Registry) -> Result<Vec<(String, Opt
         let spec = registry.find(name)?;
         match spec.rate() {
             Some(r) => {
-                for eta in log_grid(r.lo, r.hi, protocol.file.reference.per_decade) {
-                    out.push((name.clone(), Some(eta)));
+                for rate in log_grid(r.lo, r.hi, protocol.file.reference.per_decade) {
+                    out.push((name.clone(), Some(rate)));
                 }
             }
             None => out.push((name.clone(), None)),

@@ -215,8 +215,10 @@ pub struct BoardRow {
     pub peak_torque_nm: Option<f64>,
     /// The margin on the effective step (a factor).
     pub step_margin: Option<MarginSummary>,
-    /// Scenarios × margin seeds where ten times the rate gives the same result: η-insensitive.
-    pub eta_insensitive: Option<[usize; 2]>,
+    /// Scenarios × margin seeds where ten times the rate gives the same result: rate-insensitive
+    /// (read also from its old key, `eta_insensitive`).
+    #[serde(alias = "eta_insensitive")]
+    pub rate_insensitive: Option<[usize; 2]>,
     /// The delay margin, in s.
     pub delay_margin: Option<MarginSummary>,
     /// Each effect family's margin on each base: `family` → `base/NAME` → the largest working
@@ -635,7 +637,7 @@ pub fn merge(shards: Vec<ShardOutput>) -> Result<Results> {
                     .filter(|m| !m.scenario.starts_with("base/"))
                     .collect::<Vec<_>>(),
             ),
-            eta_insensitive: insensitive,
+            rate_insensitive: insensitive,
             delay_margin: margin_summary(
                 &margin_rows("delay")
                     .into_iter()

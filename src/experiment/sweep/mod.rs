@@ -1,7 +1,7 @@
-//! Sweeps: a base scenario, axes over any scenario key and over schemes, run in parallel.
+//! Sweeps: a base scenario, axes over any scenario key and over controllers, run in parallel.
 //!
 //! A sweep file names a base scenario and axes. Each axis is either a grid of listed values or N
-//! seeded random draws from a range. Cases are the product of the axes and the schemes, numbered
+//! seeded random draws from a range. Cases are the product of the axes and the controllers, numbered
 //! in a fixed order, so results do not depend on the number of threads, and `--shard i/n` picks
 //! the cases whose number is i modulo n. Shards merge back into exactly the whole sweep's table.
 
@@ -42,9 +42,10 @@ pub struct RandomAxis {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Axis {
-    /// The dotted scenario key, as for `--set`; `{scheme}` is replaced by the case's controller,
+    /// The dotted scenario key, as for `--set`; `{controller}` (or its old spelling `{scheme}`)
+    /// is replaced by the case's controller,
     /// and such an axis applies only to controllers whose own table holds the key. [`RATE_KEY`]
-    /// sets each controller's own learning rate ([`ControllerSpec::set_rate`]: η for a scheme,
+    /// sets each controller's own learning rate ([`ControllerSpec::set_rate`]: η for an NN scheme,
     /// γ for `adaptive`, f with g in proportion for `lewis`), and leaves controllers without one
     /// (`ct`, `oracle`) unchanged.
     pub key: String,
@@ -68,9 +69,10 @@ pub struct SweepFile {
     /// Seed of the random axes.
     #[serde(default)]
     pub seed: u64,
-    /// Controllers to run every point with, by name (default: every registered controller).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub schemes: Option<Vec<String>>,
+    /// Controllers to run every point with, by name (default: every registered controller); the
+    /// key `schemes`, its old name, is read too.
+    #[serde(default, alias = "schemes", skip_serializing_if = "Option::is_none")]
+    pub controllers: Option<Vec<String>>,
     /// Overrides applied to every case, as `key=value`.
     #[serde(default)]
     pub set: Vec<String>,
@@ -87,13 +89,13 @@ fn default_max_cases() -> usize {
     100_000
 }
 
-/// One case: a scheme and a value on every axis.
+/// One case: a controller and a value on every axis.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepCase {
     /// Position in the whole sweep.
     pub index: usize,
-    /// The controller (its key keeps its first name, `scheme`).
-    #[serde(rename = "scheme")]
+    /// The controller (read also from its old key, `scheme`).
+    #[serde(alias = "scheme")]
     pub controller: ControllerId,
     /// (axis key as given, value as TOML text), one per axis.
     pub values: Vec<(String, String)>,
@@ -113,7 +115,7 @@ pub struct CaseResult {
 pub struct SweepOutput {
     /// Sweep name.
     pub name: String,
-    /// A SHA-256 of what was swept: the sweep file's text, every case's scheme and resolved
+    /// A SHA-256 of what was swept: the sweep file's text, every case's controller and resolved
     /// scenario, and the armlab version. Shards merge only when theirs are equal.
     pub fingerprint: String,
     /// Which shard this is, as (i, n): the cases whose index is i mod n. (0, 1) is the whole.
@@ -208,13 +210,16 @@ fn case_overrides(
     overrides.push(format!("controller.scheme=\"{}\"", c.name()));
     let mut rate = None;
     for (a, v) in spec.axes.iter().zip(point) {
-        if a.key == RATE_KEY {
+        if is_rate_key(&a.key) {
             rate = Some(v.clone());
             continue;
         }
-        let key = a.key.replace("{scheme}", c.name());
+        let key = a
+            .key
+            .replace(CONTROLLER_PLACEHOLDER, c.name())
+            .replace("{scheme}", c.name());
         // A per-controller key applies to the controllers whose own table holds it.
-        if a.key.contains("{scheme}")
+        if key != a.key
             && !c
                 .table()
                 .is_some_and(|t| key.starts_with(&format!("{}.", t.path())))
@@ -226,8 +231,18 @@ fn case_overrides(
     (overrides, rate)
 }
 
-/// The axis key that sets each case's own learning rate ([`ControllerSpec::set_rate`]).
+/// The placeholder of an axis key replaced by each case's controller (`{scheme}`, its old
+/// spelling, works too).
+pub const CONTROLLER_PLACEHOLDER: &str = "{controller}";
+
+/// The axis key that sets each case's own learning rate ([`ControllerSpec::set_rate`]); its
+/// spelling is the NN schemes' η table's, kept so that every sweep file keeps working.
 pub const RATE_KEY: &str = "controller.nn.eta.{scheme}";
+
+/// True for [`RATE_KEY`], also spelt with the placeholder [`CONTROLLER_PLACEHOLDER`].
+fn is_rate_key(key: &str) -> bool {
+    key == RATE_KEY || key.replace(CONTROLLER_PLACEHOLDER, "{scheme}") == RATE_KEY
+}
 
 /// The scenario of one case: the base file with the case's overrides, and its learning rate.
 fn case_scenario(
@@ -272,16 +287,21 @@ impl Sweep {
             .enumerate()
             .map(|(i, axis)| axis_values(axis, i, spec.seed, spec.max_cases, &file))
             .collect::<Result<_>>()?;
-        let controllers = match &spec.schemes {
+        // Errors name the key as the file spells it (`schemes` is its old name).
+        let key = match toml::from_str::<toml::Table>(&text) {
+            Ok(t) if t.contains_key("schemes") => "schemes",
+            _ => "controllers",
+        };
+        let controllers = match &spec.controllers {
             None => registry.all().to_vec(),
             Some(names) if names.is_empty() => {
                 return Err(Error::input(format!(
-                    "{file}: key `schemes`: expected at least one controller"
+                    "{file}: key `{key}`: expected at least one controller"
                 )));
             }
             Some(names) => registry
                 .pick(names)
-                .map_err(|e| Error::input(format!("{file}: key `schemes`: {e}")))?,
+                .map_err(|e| Error::input(format!("{file}: key `{key}`: {e}")))?,
         };
         let count = values
             .iter()
@@ -291,7 +311,7 @@ impl Sweep {
             .filter(|&n| n <= spec.max_cases);
         if count.is_none() {
             return Err(Error::input(format!(
-                "{file}: key `max_cases`: expected at most {} cases (the product of the axes and the schemes is larger; raise max_cases if you mean it)",
+                "{file}: key `max_cases`: expected at most {} cases (the product of the axes and the controllers is larger; raise max_cases if you mean it)",
                 spec.max_cases
             )));
         }
@@ -414,7 +434,7 @@ impl Sweep {
     }
 }
 
-/// The SHA-256 of a sweep: its file's text, the armlab version, and every case's index, scheme
+/// The SHA-256 of a sweep: its file's text, the armlab version, and every case's index, controller
 /// and resolved scenario.
 fn fingerprint(text: &str, cases: &[SweepItem]) -> String {
     use sha2::{Digest, Sha256};
@@ -441,9 +461,8 @@ pub(crate) fn quantile(sorted: &[f64], p: f64) -> f64 {
 
 /// Per-controller aggregate of a sweep.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct SchemeAggregate {
-    /// The controller (its key keeps its first name, `scheme`).
-    #[serde(rename = "scheme")]
+pub struct ControllerAggregate {
+    /// The controller.
     pub controller: ControllerId,
     /// Cases run.
     pub cases: usize,
@@ -457,15 +476,15 @@ pub struct SchemeAggregate {
     pub diverged: usize,
 }
 
-/// The aggregate per scheme, in the order schemes first appear.
-pub fn aggregate(out: &SweepOutput) -> Vec<SchemeAggregate> {
-    let mut schemes: Vec<ControllerId> = Vec::new();
+/// The aggregate per controller, in the order controllers first appear.
+pub fn aggregate(out: &SweepOutput) -> Vec<ControllerAggregate> {
+    let mut controllers: Vec<ControllerId> = Vec::new();
     for r in &out.results {
-        if !schemes.contains(&r.case.controller) {
-            schemes.push(r.case.controller);
+        if !controllers.contains(&r.case.controller) {
+            controllers.push(r.case.controller);
         }
     }
-    schemes
+    controllers
         .iter()
         .map(|&s| {
             let mine: Vec<&CaseResult> = out
@@ -494,7 +513,7 @@ pub fn aggregate(out: &SweepOutput) -> Vec<SchemeAggregate> {
                 })
                 .collect();
             ratios.sort_by(f64::total_cmp);
-            SchemeAggregate {
+            ControllerAggregate {
                 controller: s,
                 cases: mine.len(),
                 median_late_m: quantile(&late, 0.5),
