@@ -40,7 +40,7 @@ REQUIRED = {
         "protobuf",
         ["t", "x", "xd", "x_des", "xd_des", "xdd_des", "e", "e_norm"],
     ),
-    "/controller": ("armlab.Controller", "protobuf", "protobuf", ["t", "scheme", "v", "phi", "u", "f"]),
+    "/controller": ("armlab.Controller", "protobuf", "protobuf", ["t", "controller", "v", "phi", "u", "f"]),
     "/events": ("armlab.Event", "protobuf", "protobuf", ["t", "kind", "detail"]),
     "/tf": ("foxglove.FrameTransforms", "protobuf", "protobuf", []),
     "/scene": ("foxglove.SceneUpdate", "protobuf", "protobuf", []),
@@ -271,7 +271,7 @@ def check_file(path):
         if "incomplete" in metadata:
             ck.fail("metadata", "the log says it was closed before the end of the run")
         run_summary = metadata.get("summary", {})
-        for key in ("scenario", "scheme", "rms_error_m", "diverged", "steps"):
+        for key in ("scenario", "controller", "rms_error_m", "diverged", "steps"):
             if "summary" in metadata and key not in run_summary:
                 ck.fail("metadata", f"summary metadata lacks `{key}`")
 
@@ -286,7 +286,7 @@ def check_file(path):
         ch = summary.channels[cid]
         print(f"  {ch.topic:<18} {counted.get(cid, 0):>8}")
     if run_summary:
-        shown = ", ".join(f"{k} = {run_summary[k]}" for k in ("scheme", "diverged", "rms_error_m") if k in run_summary)
+        shown = ", ".join(f"{k} = {run_summary[k]}" for k in ("controller", "diverged", "rms_error_m") if k in run_summary)
         print(f"  summary: {shown}")
     for text in ck.failures:
         print(f"  FAIL: {text}")

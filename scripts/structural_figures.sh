@@ -17,7 +17,7 @@ trap 'rm -rf "$tmp"' EXIT
 for f in scenarios/structural/*.toml scenarios/structural_demo/everything.toml; do
   name="$(basename "$f" .toml)"
   case "$name" in *_3l) continue ;; esac
-  "$armlab" run "$f" --scheme ct --set timing.duration_s=16.0 --out "$tmp/$name.mcap" > /dev/null
+  "$armlab" run "$f" --controller ct --set timing.duration_s=16.0 --out "$tmp/$name.mcap" > /dev/null
   "$armlab" plot "$tmp/$name.mcap" --out "$out/$name.png" > /dev/null
   echo "$out/$name.png"
 done

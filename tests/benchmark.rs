@@ -373,3 +373,27 @@ fn the_v1_protocol_fixes_five_seeds_four_suites_and_its_quick_subset_loads() {
     assert_eq!(q.definition, p.definition);
     assert!(q.scenarios.len() < p.scenarios.len());
 }
+
+#[test]
+fn the_committed_v1_results_read_under_their_old_keys_and_the_protocol_hash_is_theirs() {
+    // docs/leaderboard/results.json was written before `eta_insensitive` became
+    // `rate_insensitive`: it reads through the alias, every row's value the file's.
+    let text = std::fs::read_to_string("docs/leaderboard/results.json").unwrap();
+    let r: Results = serde_json::from_str(&text).unwrap();
+    let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let rows = raw["board"].as_array().unwrap();
+    assert_eq!(r.board.len(), rows.len());
+    assert!(r.board.iter().any(|b| b.rate_insensitive.is_some()));
+    for (b, j) in r.board.iter().zip(rows) {
+        let want: Option<[usize; 2]> =
+            serde_json::from_value(j["eta_insensitive"].clone()).unwrap();
+        assert_eq!(b.rate_insensitive, want, "{}", b.entry);
+    }
+    // Written again, it says `rate_insensitive`, and reads back the same.
+    let again = json(&r);
+    assert!(again.contains("\"rate_insensitive\"") && !again.contains("\"eta_insensitive\""));
+    assert_eq!(serde_json::from_str::<Results>(&again).unwrap(), r);
+    // The key names are not part of the protocol: its hash is still the one the results carry.
+    let p = Protocol::load(Path::new("benchmarks/v1.toml"), &Registry::builtin(), false).unwrap();
+    assert_eq!(p.hash, r.meta.hash);
+}

@@ -347,3 +347,58 @@ fn a_non_ct_baseline_moves_the_bar_and_the_ratio_but_not_the_runs() {
         "{row}"
     );
 }
+
+#[test]
+fn margins_and_choices_written_with_the_old_keys_still_read() {
+    use armlab::experiment::margins::Margin;
+    use armlab::experiment::tune::Choice;
+    // docs/figures/margins.json was written when the keys were `scheme`, `eta_own`, `eta_low`,
+    // `eta_high`, `eta_best` and each probe's `eta`: every value reads into the new fields.
+    let text = std::fs::read_to_string("docs/figures/margins.json").unwrap();
+    let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let m: Vec<Margin> = serde_json::from_str(&text).unwrap();
+    let rows = raw.as_array().unwrap();
+    assert!(!m.is_empty() && m.len() == rows.len());
+    for (r, j) in m.iter().zip(rows) {
+        assert_eq!(r.controller.name(), j["scheme"].as_str().unwrap());
+        assert_eq!(r.rate_own, j["eta_own"].as_f64().unwrap());
+        assert_eq!(r.rate_low, j["eta_low"].as_f64());
+        assert_eq!(r.rate_high, j["eta_high"].as_f64());
+        assert_eq!(r.rate_best, j["eta_best"].as_f64());
+        let probes = j["probes"].as_array().unwrap();
+        assert_eq!(r.probes.len(), probes.len());
+        for (p, q) in r.probes.iter().zip(probes) {
+            assert_eq!(p.rate, q["eta"].as_f64().unwrap());
+        }
+    }
+    // Written now, the keys are the new ones, and they read back to the same rows.
+    let again = serde_json::to_value(&m).unwrap();
+    let first = again[0].as_object().unwrap();
+    for k in [
+        "controller",
+        "rate_own",
+        "rate_low",
+        "rate_high",
+        "rate_best",
+    ] {
+        assert!(first.contains_key(k), "{k}");
+    }
+    assert!(!first.contains_key("scheme") && !first.contains_key("eta_own"));
+    assert!(again[0]["probes"][0].get("rate").is_some());
+    // (Compared as text: a diverged probe's NaN is not equal to itself.)
+    let back: Vec<Margin> = serde_json::from_value(again.clone()).unwrap();
+    assert!(
+        serde_json::to_value(&back).unwrap() == again,
+        "the rows read back differ"
+    );
+    // A tune choice (`tune --json`) of before reads too.
+    let old = r#"{"scheme":"u","eta":0.5,"by":"worst","objective":0.1,"min_margin":2.0,
+        "tightest":"viscous","feasible":true,"kept_base":false,"excluded":[]}"#;
+    let c: Choice = serde_json::from_str(old).unwrap();
+    assert_eq!((c.controller.name(), c.rate), ("u", 0.5));
+    let now = serde_json::to_value(&c).unwrap();
+    assert_eq!(
+        (&now["controller"], &now["rate"]),
+        (&"u".into(), &0.5.into())
+    );
+}

@@ -208,3 +208,69 @@ fn the_rate_axis_sets_each_controllers_own_learning_rate_baselines_included() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn summaries_and_sweep_cases_written_with_the_old_key_scheme_still_read() {
+    use armlab::sim::metrics::Summary;
+    // docs/figures/summary.json was written when the key was `scheme` (without the wall-clock
+    // fields, which a committed file leaves out: they are put back to read it as summaries).
+    let text = std::fs::read_to_string("docs/figures/summary.json").unwrap();
+    let mut raw: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for r in raw.as_array_mut().unwrap() {
+        r["wall_s"] = 1.0.into();
+        r["steps_per_s"] = 1.0.into();
+    }
+    let rows: Vec<Summary> = serde_json::from_value(raw.clone()).unwrap();
+    assert!(rows.len() >= 6);
+    for (s, j) in rows.iter().zip(raw.as_array().unwrap()) {
+        assert_eq!(s.controller.name(), j["scheme"].as_str().unwrap());
+        assert_eq!(s.rms_error_late_m, j["rms_error_late_m"].as_f64().unwrap());
+    }
+    let now = serde_json::to_value(&rows[0]).unwrap();
+    assert!(now.get("controller").is_some() && now.get("scheme").is_none());
+    // A sweep's output of before: its cases said `scheme`.
+    let out = small().run(0, 2, threads(2)).unwrap();
+    let old = serde_json::to_string(&out)
+        .unwrap()
+        .replace("\"controller\":", "\"scheme\":");
+    assert!(old.contains("\"scheme\":"));
+    let back: SweepOutput = serde_json::from_str(&old).unwrap();
+    // (Compared as text: a diverged case's NaN is not equal to itself.)
+    assert_eq!(
+        serde_json::to_string(&back).unwrap(),
+        serde_json::to_string(&out).unwrap()
+    );
+}
+
+#[test]
+fn a_sweep_file_in_the_old_spelling_gives_the_same_cases() {
+    // `schemes` and `{scheme}` were the keys' first names: a file that uses them loads to the same
+    // cases, with the same scenarios, as the shipped one in the new spelling.
+    let dir = common::tmp_dir("sweep-old-spelling");
+    let base = std::env::current_dir().unwrap().join("scenarios");
+    let new = std::fs::read_to_string("sweeps/baselines.toml")
+        .unwrap()
+        .replace("\"../scenarios/", &format!("\"{}/", base.display()));
+    assert!(new.contains("controllers = ") && new.contains("{controller}"));
+    let old = new
+        .replace("controllers = ", "schemes = ")
+        .replace("{controller}", "{scheme}");
+    let load = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        Sweep::load(&p, common::reg()).unwrap()
+    };
+    let (a, b) = (load("new.toml", &new), load("old.toml", &old));
+    assert_eq!(a.cases.len(), 16 * 2);
+    assert_eq!(a.cases.len(), b.cases.len());
+    for ((ca, sa, _), (cb, sb, _)) in a.cases.iter().zip(&b.cases) {
+        assert_eq!(ca.controller, cb.controller);
+        assert_eq!(ca.values.len(), 1);
+        assert_eq!(sa.to_toml(), sb.to_toml(), "case {}", ca.index);
+    }
+    // Each case's rate is its axis value, in both (γ for adaptive, f for lewis).
+    for (case, sc, spec) in &b.cases {
+        let v: f64 = case.values[0].1.parse().unwrap();
+        assert_eq!(spec.rate_on(sc), Some(v), "{}", case.controller);
+    }
+}

@@ -14,7 +14,7 @@ WALL = {"wall_s", "steps_per_s"}
 
 def same_run(a: dict, b: dict, controller=None) -> None:
     """Two summaries of one run, bit for bit but for wall time (and the controller's name)."""
-    skip = WALL | ({"scheme"} if controller else set())
+    skip = WALL | ({"controller"} if controller else set())
     assert {k: v for k, v in a.items() if k not in skip} == {k: v for k, v in b.items() if k not in skip}
 
 

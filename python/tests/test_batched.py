@@ -83,7 +83,7 @@ class PlainCT(BatchedCT):
 
 def same(a, b):
     """Two summaries of one run (but for wall time and the name), bit for bit."""
-    skip = {"wall_s", "steps_per_s", "scheme"}
+    skip = {"wall_s", "steps_per_s", "controller"}
     assert {k: v for k, v in a.items() if k not in skip} == {k: v for k, v in b.items() if k not in skip}
 
 
@@ -119,13 +119,13 @@ def test_margins_and_tune_with_control_batch_equal_control(short_suite):
     calls = dict(CALLS)
     p = armlab.margins(short_suite, [PlainPD()], set=SHORT)
     for mb, mp in zip(b, p):
-        assert mb["probes"] == mp["probes"] and mb["eta_high"] == mp["eta_high"]
+        assert mb["probes"] == mp["probes"] and mb["rate_high"] == mp["rate_high"]
     # Each probe's arms (different k_P each, from their params) were answered in batches: fewer
     # calls than arm-instants (the scan's later rounds are a few runs each).
     assert calls["control"] == 0 and calls["batch"] * 2 < calls["arms"]
     [tb] = armlab.tune(short_suite, [BatchedPD()], set=SHORT)
     [tp] = armlab.tune(short_suite, [PlainPD()], set=SHORT)
-    assert {k: v for k, v in tb.items() if k != "scheme"} == {k: v for k, v in tp.items() if k != "scheme"}
+    assert {k: v for k, v in tb.items() if k != "controller"} == {k: v for k, v in tp.items() if k != "controller"}
 
 
 def test_a_sweep_with_control_batch_equals_control(tmp_path):
@@ -134,7 +134,7 @@ def test_a_sweep_with_control_batch_equals_control(tmp_path):
     for ctl in (BatchedPD(), PlainPD()):
         f = tmp_path / f"{ctl.name}.toml"
         f.write_text(
-            f'base = "{paper}"\nschemes = ["{ctl.name}"]\nset = ["timing.duration_s=2.0"]\n'
+            f'base = "{paper}"\ncontrollers = ["{ctl.name}"]\nset = ["timing.duration_s=2.0"]\n'
             f'[[axes]]\nkey = "controller.{ctl.name}.kp"\nvalues = [1000.0, 2000.0, 3000.0]\n'
         )
         out[ctl.name] = [r["summary"] for r in armlab.sweep(f, [ctl])["results"]]

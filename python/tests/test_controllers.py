@@ -16,7 +16,16 @@ def test_python_ct_reproduces_builtin_ct_on_the_paper_scenario(paper):
     py = armlab.run(paper, CartesianCT(kp, kd))
     ct = armlab.run(paper, "ct")
     a, b = py.summary, ct.summary
-    assert a["scheme"] == "py_ct" and b["scheme"] == "ct"
+    assert a["controller"] == "py_ct" and b["controller"] == "ct"
+    # The key's old name, `scheme`, still reads (as a key and as an attribute), with a warning,
+    # but is not one of the record's keys.
+    assert "scheme" not in a and a.controller == "py_ct"
+    with pytest.warns(DeprecationWarning, match="'scheme' is now 'controller'"):
+        assert a["scheme"] == "py_ct"
+    with pytest.warns(DeprecationWarning):
+        assert b.scheme == "ct"
+    with pytest.raises(AttributeError):
+        a.no_such_field
     assert not a["diverged"] and a["steps"] == b["steps"] == 8000
     for k in ["rms_error_m", "rms_error_late_m", "max_error_m", "final_error_m", "converge_time_s", "peak_torque_nm"]:
         assert (a[k] is None and b[k] is None) or a[k] == pytest.approx(b[k], rel=1e-9, abs=0), k
@@ -35,7 +44,7 @@ def test_python_ct_in_compare_is_batched_and_equals_its_lone_run(paper):
     kp, kd = paper.gains()
     ctl = CartesianCT(kp, kd)
     rows = armlab.compare(paper, ["ct", ctl, "u"])
-    assert [r["scheme"] for r in rows] == ["ct", "py_ct", "u"]
+    assert [r["controller"] for r in rows] == ["ct", "py_ct", "u"]
     same_run(rows[1], armlab.run(paper, ctl).summary)
     for k in ["rms_error_m", "rms_error_late_m", "final_error_m"]:
         assert rows[1][k] == pytest.approx(rows[0][k], rel=1e-9), k
@@ -60,7 +69,7 @@ def test_python_pd_through_robustness(short_suite):
     assert [r["effect"] for r in rows] == ["coulomb_0p5", "viscous"]
     for row in rows:
         ct, mine = row["runs"]
-        assert (ct["scheme"], mine["scheme"]) == ("ct", "pd")
+        assert (ct["controller"], mine["controller"]) == ("ct", "pd")
         assert not mine["diverged"] and mine["steps"] == ct["steps"]
         # Stiff Cartesian PD (about 30 rad/s on this arm) follows within a few millimetres.
         assert mine["rms_error_late_m"] < 5e-3, row
@@ -72,23 +81,28 @@ def test_python_pd_through_robustness(short_suite):
 def test_python_pd_through_margins(short_suite):
     pd = PDGravity()
     rows = armlab.margins(short_suite, [pd], set=SHORT)
-    assert [(r["scheme"], r["scenario"]) for r in rows] == [("pd", "coulomb_0p5"), ("pd", "viscous")]
+    assert [(r["controller"], r["scenario"]) for r in rows] == [("pd", "coulomb_0p5"), ("pd", "viscous")]
     for r in rows:
-        assert r["eta_own"] == 3000.0
+        assert r["rate_own"] == 3000.0
+        # The keys' old names still read, with a warning: the margin's and its probes'.
+        with pytest.warns(DeprecationWarning):
+            assert (r.eta_own, r["eta_high"], r.scheme) == (r.rate_own, r.rate_high, r.controller)
+        with pytest.warns(DeprecationWarning):
+            assert r.probes[0]["eta"] == r.probes[0].rate
         probes = r["probes"]
-        etas = [p["eta"] for p in probes]
-        assert etas[0] == 100.0 and max(etas) == 10000.0
+        rates = [p["rate"] for p in probes]
+        assert rates[0] == 100.0 and max(rates) == 10000.0
         for p in probes:
             assert p["works"] == (not p["diverged"] and p["rms_error_late_m"] < r["ct_rms_error_late_m"])
         # Stiffer is better for a PD on this arm: the softest gain does not beat ct, a stiff one does.
-        grid = sorted((p for p in probes), key=lambda p: p["eta"])
+        grid = sorted((p for p in probes), key=lambda p: p["rate"])
         assert not grid[0]["works"] and r["converges_anywhere"]
-        assert r["eta_low"] is not None and r["eta_low"] > 100.0
+        assert r["rate_low"] is not None and r["rate_low"] > 100.0
         # A probe is the run with controller.pd.kp set to its rate, exactly.
         p = grid[len(grid) // 2]
         sc = armlab.load_scenario(
             armlab.scenarios_dir() / "robustness" / f"{r['scenario']}.toml",
-            set={**SHORT, "controller.pd.kp": p["eta"]},
+            set={**SHORT, "controller.pd.kp": p["rate"]},
         )
         direct = armlab.run(sc, pd).summary
         assert direct["rms_error_late_m"] == p["rms_error_late_m"]
@@ -130,13 +144,13 @@ def test_python_pd_through_tune(short_suite):
     pd = PDGravity()
     margins = armlab.margins(short_suite, [pd], set=SHORT)
     [choice] = armlab.tune(short_suite, [pd], set=SHORT, objective="worst", min_margin=2.0)
-    assert choice["scheme"] == "pd" and choice["by"] == "worst"
+    assert choice["controller"] == "pd" and choice["by"] == "worst"
     assert choice["feasible"] and choice["min_margin"] >= 2.0 and not choice["excluded"]
     # The chosen gain is a point of the scan, and the objective is the worst late-error ratio to
     # ct there, recomputed from the margins rows.
     ratios = []
     for r in margins:
-        [probe] = [p for p in r["probes"] if p["eta"] == choice["eta"]]
+        [probe] = [p for p in r["probes"] if p["rate"] == choice["rate"]]
         assert probe["works"]
         ratios.append(probe["rms_error_late_m"] / r["ct_rms_error_late_m"])
     assert choice["objective"] == pytest.approx(max(ratios), rel=1e-12)
@@ -154,7 +168,7 @@ def test_a_sweep_file_names_a_python_controller_and_sets_its_params(tmp_path):
     file = tmp_path / "pd_sweep.toml"
     file.write_text(
         f'base = "{paper}"\n'
-        'schemes = ["ct", "pd"]\n'
+        'controllers = ["ct", "pd"]\n'
         'set = ["timing.duration_s=2.0"]\n'
         "[[axes]]\n"
         'key = "controller.pd.kp"\n'
@@ -163,7 +177,7 @@ def test_a_sweep_file_names_a_python_controller_and_sets_its_params(tmp_path):
     pd = PDGravity()
     out = armlab.sweep(file, [pd])
     assert out["axes"] == ["controller.pd.kp"] and out["total_cases"] == 4
-    cases = {(r["case"]["scheme"], r["case"]["values"][0][1]): r["summary"] for r in out["results"]}
+    cases = {(r["case"]["controller"], r["case"]["values"][0][1]): r["summary"] for r in out["results"]}
     assert set(cases) == {("ct", "1000.0"), ("ct", "3000.0"), ("pd", "1000.0"), ("pd", "3000.0")}
     # Each PD case is the lone run with that gain set; ct does not read pd's table.
     for kp in (1000.0, 3000.0):

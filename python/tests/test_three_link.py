@@ -37,7 +37,7 @@ def test_python_ct_reproduces_builtin_ct_on_three_links(three_link):
     np.testing.assert_allclose(py.tau, ct.tau, rtol=1e-9, atol=1e-9)
     # Batched beside the built-ins in compare: the same run, and the NN scheme u beats ct 10×.
     rows = armlab.compare(three_link, ["ct", CartesianCT(kp, kd), "u"])
-    assert [r["scheme"] for r in rows] == ["ct", "py_ct", "u"]
+    assert [r["controller"] for r in rows] == ["ct", "py_ct", "u"]
     same_run(rows[1], py.summary)
     assert rows[2]["rms_error_late_m"] < rows[0]["rms_error_late_m"] / 10
 
@@ -52,19 +52,19 @@ def test_python_pd_through_the_three_link_suite(short_suite_three_link):
     assert [r["effect"] for r in rows] == ["coulomb_0p5_3l", "viscous_3l"]
     for row in rows:
         ct, mine = row["runs"]
-        assert (ct["scheme"], mine["scheme"]) == ("ct", "pd") and not mine["diverged"]
+        assert (ct["controller"], mine["controller"]) == ("ct", "pd") and not mine["diverged"]
         file = row["effect"].removesuffix("_3l") + ".toml"
         sc = armlab.load_scenario(short_suite_three_link / file, set=soft)
         assert sc.links == 3
         same_run(mine, armlab.run(sc, pd).summary)
     margins = armlab.margins(short_suite_three_link, [pd], set=soft)
-    assert [(r["scheme"], r["eta_own"]) for r in margins] == [("pd", 100.0), ("pd", 100.0)]
+    assert [(r["controller"], r["rate_own"]) for r in margins] == [("pd", 100.0), ("pd", 100.0)]
     for r in margins:
         # With k_D = 20 a stiffer PD beats ct tenfold (k_P about 2000-3000), and the scan finds
         # where the discrete loop gives out: between 3000 and 5000, everything above diverges.
         assert r["rms_error_late_best_m"] < r["ct_rms_error_late_m"] / 10, r["scenario"]
-        assert 3000.0 < r["eta_high"] < 5000.0, r["scenario"]
-        stiff = [p for p in r["probes"] if p["eta"] >= 5000.0]
+        assert 3000.0 < r["rate_high"] < 5000.0, r["scenario"]
+        stiff = [p for p in r["probes"] if p["rate"] >= 5000.0]
         assert stiff and all(p["diverged"] for p in stiff), r["scenario"]
 
 

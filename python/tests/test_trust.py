@@ -59,7 +59,7 @@ def test_a_panic_on_any_thread_is_an_armlab_error_and_the_next_call_works(where)
             print("raised:", e)
         # Nothing is left waiting, and the pool still runs work.
         rows = armlab.compare(armlab.load_scenario(set={{"timing.duration_s": 0.5}}), ["ct", "u"])
-        print("then:", [r["scheme"] for r in rows])
+        print("then:", [r["controller"] for r in rows])
         """
     )
     assert "raised: armlab failed inside (a panic: asked to panic" in out, out
@@ -344,7 +344,7 @@ def test_a_controller_holding_a_scenario_model_or_an_uncopyable_value(paper):
     sc = armlab.load_scenario(set=SHORT)
     # A scenario and a model copy as themselves: a controller may hold them.
     rows = armlab.compare(sc, [Holds((sc, sc.nominal_model())), "ct"])
-    assert [r["scheme"] for r in rows] == ["holds", "ct"]
+    assert [r["controller"] for r in rows] == ["holds", "ct"]
     with pytest.raises(armlab.ControllerError, match=r"controller `holds`: copy\.deepcopy\(controller\) .* raised TypeError: cannot pickle '_thread\.lock'"):
         armlab.compare(sc, [Holds(threading.Lock())])
 
@@ -389,7 +389,7 @@ def test_the_same_controller_object_twice_is_two_runs_as_a_name_twice_is():
     sc = armlab.load_scenario(set=SHORT)
     pd = PDGravity()
     rows = armlab.compare(sc, [pd, "ct", pd, "ct"])
-    assert [r["scheme"] for r in rows] == ["pd", "ct", "pd", "ct"]
+    assert [r["controller"] for r in rows] == ["pd", "ct", "pd", "ct"]
     assert rows[0]["rms_error_m"] == rows[2]["rms_error_m"]
     # Two different objects with one name are still refused.
     with pytest.raises(ValueError, match="already registered"):
@@ -432,7 +432,7 @@ class Wild(PDGravity):
 def test_tune_when_every_run_diverges_reports_the_base_rate_not_the_top_of_the_grid(short_suite):
     [c] = armlab.tune(short_suite, [Wild()], set={"timing.duration_s": 1.0})
     assert c["kept_base"] and not c["feasible"]
-    assert c["eta"] == 5.0, "the base's own rate, not the top of the grid (10)"
+    assert c["rate"] == 5.0, "the base's own rate, not the top of the grid (10)"
     assert "grid_best" not in c and c["objective"] is None or not math.isfinite(c["objective"])
 
 
