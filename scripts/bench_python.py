@@ -303,7 +303,7 @@ def main():
     sweep_file = os.path.join(tmp, "seeds.toml")
     with open(sweep_file, "w") as f:
         paper = (armlab.scenarios_dir() / "paper.toml").as_posix()
-        f.write(f'base = "{paper}"\nschemes = ["ct"]\n\n[[axes]]\nkey = "timing.duration_s"\nvalues = [{a.duration}]\n\n'
+        f.write(f'base = "{paper}"\ncontrollers = ["ct"]\n\n[[axes]]\nkey = "timing.duration_s"\nvalues = [{a.duration}]\n\n'
                 f'[[axes]]\nkey = "seed"\nvalues = {list(range(1, n + 1))}\n')
     sweep_t, _ = best(lambda: armlab.sweep(sweep_file), a.repeat)
     sweep_steps_per_s = n * physics_steps / sweep_t

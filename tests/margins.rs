@@ -352,9 +352,10 @@ fn a_non_ct_baseline_moves_the_bar_and_the_ratio_but_not_the_runs() {
 fn margins_and_choices_written_with_the_old_keys_still_read() {
     use armlab::experiment::margins::Margin;
     use armlab::experiment::tune::Choice;
-    // docs/figures/margins.json was written when the keys were `scheme`, `eta_own`, `eta_low`,
+    // tests/data/old_keys/margins.json is six rows of docs/figures/margins.json as written when
+    // the keys were `scheme`, `eta_own`, `eta_low`,
     // `eta_high`, `eta_best` and each probe's `eta`: every value reads into the new fields.
-    let text = std::fs::read_to_string("docs/figures/margins.json").unwrap();
+    let text = std::fs::read_to_string("tests/data/old_keys/margins.json").unwrap();
     let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
     let m: Vec<Margin> = serde_json::from_str(&text).unwrap();
     let rows = raw.as_array().unwrap();

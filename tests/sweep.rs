@@ -212,9 +212,9 @@ fn the_rate_axis_sets_each_controllers_own_learning_rate_baselines_included() {
 #[test]
 fn summaries_and_sweep_cases_written_with_the_old_key_scheme_still_read() {
     use armlab::sim::metrics::Summary;
-    // docs/figures/summary.json was written when the key was `scheme` (without the wall-clock
+    // tests/data/old_keys/summary.json is docs/figures/summary.json as written when the key was `scheme` (without the wall-clock
     // fields, which a committed file leaves out: they are put back to read it as summaries).
-    let text = std::fs::read_to_string("docs/figures/summary.json").unwrap();
+    let text = std::fs::read_to_string("tests/data/old_keys/summary.json").unwrap();
     let mut raw: serde_json::Value = serde_json::from_str(&text).unwrap();
     for r in raw.as_array_mut().unwrap() {
         r["wall_s"] = 1.0.into();
