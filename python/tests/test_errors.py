@@ -82,10 +82,34 @@ def test_an_exception_stops_the_run_and_the_log_is_finalised(tmp_path):
     assert not list(tmp_path.glob("*.partial"))
 
 
+SEEN = {"calls": 0}
+
+
+class Counting(PDGravity):
+    """PD plus gravity that counts its calls in every copy armlab makes of it."""
+
+    name = "counting"
+
+    def control(self, obs):
+        SEEN["calls"] += 1
+        return super().control(obs)
+
+
 def test_an_exception_in_a_suite_stops_it_and_is_raised(short_suite):
+    # Alone, the counting controller answers every instant of both scenarios (4 s at 100 Hz).
+    SEEN["calls"] = 0
+    armlab.robustness(short_suite, [Counting()], set=SHORT)
+    whole = SEEN["calls"]
+    assert whole == 2 * 400
+    # Beside a controller that raises at t = 1 s, the suite stops and the exception reaches
+    # the caller: the work not yet done is never done. How much the other runs did before the
+    # stop depends on how the two worlds were scheduled (measured 110 to 413 calls of 800 over
+    # scenario pairs and controller lists): at most one world finishes, so fewer than all.
+    SEEN["calls"] = 0
     with pytest.raises(armlab.ControllerError) as e:
-        armlab.robustness(short_suite, ["ct", Raises()], set=SHORT)
+        armlab.robustness(short_suite, ["ct", Counting(), Raises()], set=SHORT)
     assert isinstance(e.value.__cause__, ZeroDivisionError)
+    assert SEEN["calls"] < whole, SEEN["calls"]
     with pytest.raises(armlab.ControllerError) as e:
         armlab.compare(armlab.load_scenario(set=SHORT), [Raises(), "u"])
     assert isinstance(e.value.__cause__, ZeroDivisionError) and e.value.controller == "raises"
