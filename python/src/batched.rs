@@ -259,6 +259,19 @@ fn gather_params<const N: usize>(
     Ok(d.into_any().unbind())
 }
 
+/// `NAME: control_batch()` or `NAME: control_batch()["KEY"]` in a message, written only when a
+/// message is made (never at a control instant that goes well).
+struct Returned<'a>(&'a str, &'a str);
+
+impl std::fmt::Display for Returned<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.1 {
+            "" => write!(f, "{}: control_batch() returned", self.0),
+            key => write!(f, "{}: control_batch()[\"{key}\"]", self.0),
+        }
+    }
+}
+
 /// `control_batch`'s result as n commands: (n, N) torques, or a mapping of stacked parts.
 fn commands<const N: usize>(
     out: &Bound<'_, PyAny>,
@@ -266,14 +279,7 @@ fn commands<const N: usize>(
     what: &str,
 ) -> PyResult<Vec<Command<N>>> {
     let stacked = |v: &Bound<'_, PyAny>, key: &str| -> PyResult<Vec<VecN<N>>> {
-        let shown = format!(
-            "{what}: control_batch() returned{}",
-            if key.is_empty() {
-                String::new()
-            } else {
-                format!("[\"{key}\"]")
-            }
-        );
+        let shown = Returned(what, key);
         let a = real_array(v, &shown)?;
         if a.shape() != [n, N] {
             return Err(PyValueError::new_err(format!(
@@ -286,10 +292,11 @@ fn commands<const N: usize>(
         Ok((0..n).map(|i| VecN::from_fn(|j, _| a[[i, j]])).collect())
     };
     let per_arm = |v: &Bound<'_, PyAny>, key: &str| -> PyResult<Vec<f64>> {
-        let a = real_array(v, &format!("{what}: control_batch()[\"{key}\"]"))?;
+        let shown = Returned(what, key);
+        let a = real_array(v, &shown)?;
         if a.shape() != [n] {
             return Err(PyValueError::new_err(format!(
-                "{what}: control_batch()[\"{key}\"]: expected an array of shape ({n},), got shape {:?}",
+                "{shown}: expected an array of shape ({n},), got shape {:?}",
                 a.shape()
             )));
         }
@@ -358,22 +365,23 @@ fn commands<const N: usize>(
         }
         None => vec![false; n],
     };
-    let extra = match dict.get_item("extra")? {
-        Some(e) => {
-            let at = format!("{what}: control_batch()[\"extra\"]");
-            crate::controller::extra_signals(&e, &at, n, |v, at| {
-                let a = real_array(v, &at)?;
-                if a.shape() != [n] {
-                    return Err(PyValueError::new_err(format!(
-                        "{at}: expected an array of shape ({n},), got shape {:?}",
-                        a.shape()
-                    )));
-                }
-                Ok(a.readonly().as_array().iter().copied().collect())
-            })?
-        }
-        None => vec![armlab::control::Signals::NONE; n],
-    };
+    let mut extra = vec![armlab::control::Signals::NONE; n];
+    if let Some(e) = dict.get_item("extra")? {
+        let at = Returned(what, "extra");
+        crate::controller::each_signal(&e, &at, |name, v, at| {
+            let a = real_array(v, &at)?;
+            if a.shape() != [n] {
+                return Err(PyValueError::new_err(format!(
+                    "{at}: expected an array of shape ({n},), got shape {:?}",
+                    a.shape()
+                )));
+            }
+            for (s, x) in extra.iter_mut().zip(a.readonly().as_array().iter()) {
+                s.set(name, *x);
+            }
+            Ok(())
+        })?;
+    }
     Ok((0..n)
         .map(|i| Command {
             tau: tau[i],

@@ -234,32 +234,43 @@ fn command<const N: usize>(out: &Bound<'_, PyAny>, what: At<'_>) -> PyResult<Com
         singular,
         param_l1,
         extra: match dict.get_item("extra")? {
-            Some(e) => extra_signals(&e, &format!("{what}[\"extra\"]"), 1, |v, at| {
-                real(v, at).map(|x| vec![x])
-            })?[0],
+            Some(e) => {
+                let mut s = Signals::NONE;
+                each_signal(&e, &Key(&what, "extra"), |name, v, at| {
+                    s.set(name, real(v, at)?);
+                    Ok(())
+                })?;
+                s
+            }
             None => Signals::NONE,
         },
     })
 }
 
-/// The named extra signals of `extra` (what `control()` returned under `"extra"`): a mapping
-/// from a name (ASCII letters, digits and `_`, at most [`MAX_SIGNAL_NAME`] bytes) to a value, at
-/// most `armlab::control::MAX_SIGNALS` of them, in the mapping's order. `value` reads one value
-/// (a number for one arm, an array of n for a batch) as one number per row; the result has one
-/// set of signals per row.
-pub(crate) fn extra_signals(
+/// `what[\"key\"]` in a message, written only when a message is made (never in the loop).
+pub(crate) struct Key<'a>(pub(crate) &'a dyn std::fmt::Display, pub(crate) &'a str);
+
+impl std::fmt::Display for Key<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}[\"{}\"]", self.0, self.1)
+    }
+}
+
+/// Each named extra signal of `extra` (what `control()` or `control_batch()` returned under
+/// `"extra"`), in the mapping's order: `f(name, value, what)`. The mapping must hold at most
+/// `armlab::control::MAX_SIGNALS` names of 1 to [`MAX_SIGNAL_NAME`] ASCII letters, digits and
+/// `_`; `f` reads the value (a number for one arm, an array of n for a batch).
+pub(crate) fn each_signal(
     extra: &Bound<'_, PyAny>,
-    what: &str,
-    rows: usize,
-    value: impl Fn(&Bound<'_, PyAny>, &str) -> PyResult<Vec<f64>>,
-) -> PyResult<Vec<Signals>> {
+    what: &dyn std::fmt::Display,
+    mut f: impl FnMut(&'static str, &Bound<'_, PyAny>, &dyn std::fmt::Display) -> PyResult<()>,
+) -> PyResult<()> {
     if !is_mapping(extra)? {
         return Err(PyValueError::new_err(format!(
             "{what}: expected a dict of name: value, got {}",
             type_name(extra)
         )));
     }
-    let mut out = vec![Signals::NONE; rows];
     let items = extra.call_method0("items")?;
     for (i, item) in items.try_iter()?.enumerate() {
         let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item?.extract()?;
@@ -270,36 +281,35 @@ pub(crate) fn extra_signals(
                 armlab::control::MAX_SIGNALS
             )));
         }
-        let x = value(&v, &format!("{what}[\"{name}\"]"))?;
-        for (s, x) in out.iter_mut().zip(x) {
-            s.set(name, x);
-        }
+        f(name, &v, &Key(what, name))?;
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Longest extra signal name, in bytes (names are stored once for the life of the process).
 pub(crate) const MAX_SIGNAL_NAME: usize = 64;
 
 /// A signal name of an `extra` dict, checked and stored once.
-fn signal_name(k: &Bound<'_, PyAny>, what: &str) -> PyResult<&'static str> {
-    let name: String = k.extract().map_err(|_| {
+fn signal_name(k: &Bound<'_, PyAny>, what: &dyn std::fmt::Display) -> PyResult<&'static str> {
+    let s = k.cast::<pyo3::types::PyString>().map_err(|_| {
         PyValueError::new_err(format!(
             "{what}: a signal's name must be a str, got {}",
             type_name(k)
         ))
     })?;
-    if !Signals::valid_name(&name) || name.len() > MAX_SIGNAL_NAME {
+    let name = s.to_cow()?;
+    let name: &str = &name;
+    if !Signals::valid_name(name) || name.len() > MAX_SIGNAL_NAME {
         return Err(PyValueError::new_err(format!(
             "{what}: the signal name {:?} is not 1 to {MAX_SIGNAL_NAME} ASCII letters, digits and `_`",
-            armlab::text::clip(&name)
+            armlab::text::clip(name)
         )));
     }
-    Ok(armlab::control::ControllerId::intern(&name).name())
+    Ok(armlab::control::ControllerId::intern(name).name())
 }
 
 /// A real number (not a bool, a str or a complex) for `what`.
-pub(crate) fn real(v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
+pub(crate) fn real(v: &Bound<'_, PyAny>, what: &dyn std::fmt::Display) -> PyResult<f64> {
     let refused = v.is_instance_of::<pyo3::types::PyBool>()
         || v.is_instance_of::<pyo3::types::PyString>()
         || v.is_instance_of::<pyo3::types::PyComplex>();

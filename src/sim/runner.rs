@@ -13,7 +13,7 @@
 //! ends live here and nowhere else: a stop request at the next control instant, a sink error
 //! at the end of its period, a divergence at the instant that finds it.
 
-// Size: 608 lines since it became the one stepping core (Runner::poll) that the single run, the
+// Size: 611 lines since it became the one stepping core (Runner::poll) that the single run, the
 // batched world and both Gym environments drive; its next split is the divergence and stop
 // rules into sim/check.rs, where the divergence checks already are.
 use super::check::{divergence, state_divergence, task_state};

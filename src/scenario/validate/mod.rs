@@ -1,7 +1,7 @@
 //! Ranges and consistency of a scenario, one function per section. Every check names the dotted
 //! key and what was expected ([`Bad`]); [`Scenario::validate`] places it in the file that set it.
 
-// Size: 601 lines; the structural tables already have their own file (validate/structure.rs).
+// Size: 603 lines; the structural tables already have their own file (validate/structure.rs).
 // The next section to move out is the controller tables' checks.
 use super::schema::{EventFile, MassModel, TrajectoryFile};
 use super::{SUPPORTED_LINKS, Scenario};
